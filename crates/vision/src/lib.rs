@@ -3,6 +3,7 @@
 
 pub mod calibration;
 pub mod camera;
+pub mod lensfit;
 pub mod types;
 
 pub use calibration::{Calibration, CalibrationError, ColourName, Geometry, HsvRange};

@@ -4,6 +4,8 @@
 pub mod bench;
 pub mod bytecode;
 pub mod calibrate;
+pub mod calibrate_camera;
+pub mod calibrate_colours;
 pub mod firmware;
 pub mod match_cmd;
 pub mod packet;

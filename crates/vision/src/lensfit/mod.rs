@@ -1,0 +1,1 @@
+//! Lens model fitting from chessboard images (camera calibration).
