@@ -3,9 +3,16 @@
 
 pub mod calibration;
 pub mod camera;
+pub mod colour;
+pub mod detect;
+pub mod frame;
 pub mod lensfit;
+pub mod segment;
 pub mod types;
 
 pub use calibration::{Calibration, CalibrationError, ColourName, Geometry, HsvRange};
 pub use camera::{CameraModel, Homography};
+pub use detect::{Detector, DetectorParams};
+pub use frame::{RgbFrame, VisionError, load_rgb};
+pub use segment::{Blob, Smoothing};
 pub use types::{BallDetection, Detections, RobotDetection, Role, Team};

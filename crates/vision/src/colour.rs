@@ -1,0 +1,155 @@
+//! RGB -> HSV (OpenCV's 8-bit scale) and the RGB -> colour-class lookup
+//! table (CMVision design: one table lookup classifies a pixel into every
+//! colour at once).
+
+use crate::calibration::{Calibration, ColourName, HsvRange};
+
+/// OpenCV-scale HSV of an 8-bit RGB pixel: H 0..180 (degrees / 2), S and V
+/// 0..255, as `cv2.cvtColor(.., COLOR_BGR2HSV)` computes it.
+pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> [u16; 3] {
+    let (r, g, b) = (r as i32, g as i32, b as i32);
+    let v = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let d = v - min;
+    let s = if v == 0 {
+        0
+    } else {
+        (255 * d + v / 2) / v
+    };
+    let h = if d == 0 {
+        0.0
+    } else if v == r {
+        60.0 * (g - b) as f32 / d as f32
+    } else if v == g {
+        120.0 + 60.0 * (b - r) as f32 / d as f32
+    } else {
+        240.0 + 60.0 * (r - g) as f32 / d as f32
+    };
+    let h = if h < 0.0 { h + 360.0 } else { h };
+    let h = ((h / 2.0).round() as u16) % 180;
+    [h, s as u16, v as u16]
+}
+
+/// Bit of a colour in a class mask.
+pub const fn colour_bit(c: ColourName) -> u8 {
+    match c {
+        ColourName::Red => 1,
+        ColourName::Yellow => 2,
+        ColourName::Blue => 4,
+        ColourName::Pink => 8,
+        ColourName::Green => 16,
+    }
+}
+
+/// Bits kept per channel in the table index (64 levels: 4-wide bins).
+pub const LUT_BITS: u32 = 6;
+const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
+const SHIFT: u32 = 8 - LUT_BITS;
+
+/// RGB -> class mask (a bit per [`ColourName`], see [`colour_bit`]); the
+/// thresholds may overlap (pink and red usually do), so a pixel can be in
+/// several classes. 256 KiB, rebuilt whenever the thresholds change.
+#[derive(Clone)]
+pub struct ColourLut {
+    table: Box<[u8]>,
+    ranges: [HsvRange; 5],
+}
+
+impl std::fmt::Debug for ColourLut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ColourLut")
+            .field("ranges", &self.ranges)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ColourLut {
+    /// Fill the table from the calibration's thresholds. Each bin is
+    /// classified by its centre colour.
+    pub fn new(cal: &Calibration) -> Self {
+        let ranges = ColourName::ALL.map(|c| cal.colour(c));
+        let mut table = vec![0u8; LUT_SIZE].into_boxed_slice();
+        let half = (1u32 << SHIFT) / 2;
+        let levels = 1u32 << LUT_BITS;
+        for ri in 0..levels {
+            for gi in 0..levels {
+                for bi in 0..levels {
+                    let r = ((ri << SHIFT) + half).min(255) as u8;
+                    let g = ((gi << SHIFT) + half).min(255) as u8;
+                    let b = ((bi << SHIFT) + half).min(255) as u8;
+                    let [h, s, v] = rgb_to_hsv(r, g, b);
+                    let mut mask = 0u8;
+                    for (c, range) in ColourName::ALL.iter().zip(&ranges) {
+                        if range.contains(h, s, v) {
+                            mask |= colour_bit(*c);
+                        }
+                    }
+                    table[((ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi) as usize] = mask;
+                }
+            }
+        }
+        ColourLut { table, ranges }
+    }
+
+    /// The thresholds the table was built from, in [`ColourName::ALL`] order.
+    pub fn ranges(&self) -> &[HsvRange; 5] {
+        &self.ranges
+    }
+
+    /// Class mask of one pixel.
+    #[inline(always)]
+    pub fn classify(&self, r: u8, g: u8, b: u8) -> u8 {
+        let i = ((r as usize >> SHIFT) << (2 * LUT_BITS))
+            | ((g as usize >> SHIFT) << LUT_BITS)
+            | (b as usize >> SHIFT);
+        self.table[i & (LUT_SIZE - 1)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hsv_matches_opencv_reference_values() {
+        // cv2.cvtColor(np.uint8([[[b, g, r]]]), cv2.COLOR_BGR2HSV)
+        assert_eq!(rgb_to_hsv(255, 0, 0), [0, 255, 255]);
+        assert_eq!(rgb_to_hsv(0, 255, 0), [60, 255, 255]);
+        assert_eq!(rgb_to_hsv(0, 0, 255), [120, 255, 255]);
+        assert_eq!(rgb_to_hsv(255, 255, 0), [30, 255, 255]);
+        assert_eq!(rgb_to_hsv(0, 0, 0), [0, 0, 0]);
+        assert_eq!(rgb_to_hsv(128, 128, 128), [0, 0, 128]);
+        // pale blue centre dot of pitch1 (BGR 150,146,110)
+        assert_eq!(rgb_to_hsv(110, 146, 150), [93, 68, 150]);
+        // magenta-ish pink wraps near 180
+        let [h, _, _] = rgb_to_hsv(255, 0, 10);
+        assert_eq!(h, 179);
+    }
+
+    #[test]
+    fn lut_agrees_with_thresholds_away_from_edges() {
+        let cal = Calibration::default();
+        let lut = ColourLut::new(&cal);
+        assert_eq!(lut.classify(250, 10, 10), colour_bit(ColourName::Red));
+        assert_eq!(lut.classify(230, 220, 30), colour_bit(ColourName::Yellow));
+        assert_eq!(lut.classify(20, 60, 220), 0, "hue 114 is outside blue 80..110");
+        assert_eq!(lut.classify(20, 150, 220), colour_bit(ColourName::Blue));
+        assert_eq!(lut.classify(40, 220, 40), colour_bit(ColourName::Green));
+        assert_eq!(lut.classify(120, 120, 120), 0);
+        assert_eq!(lut.classify(0, 0, 0), 0);
+    }
+
+    #[test]
+    fn lut_follows_new_thresholds() {
+        let mut cal = Calibration::default();
+        cal.colours.insert(
+            ColourName::Blue,
+            HsvRange {
+                min: [100, 50, 50],
+                max: [130, 255, 255],
+            },
+        );
+        let lut = ColourLut::new(&cal);
+        assert_eq!(lut.classify(20, 60, 220), colour_bit(ColourName::Blue));
+    }
+}

@@ -1,0 +1,409 @@
+//! Smoothing, classification, run-length encoding and connected components
+//! (CMVision's design): one pass over the frame produces runs of equal class
+//! mask; union-find over runs of each colour gives blobs with area, centroid
+//! and bounding box.
+
+use crate::calibration::ColourName;
+use crate::colour::{ColourLut, colour_bit};
+
+/// Smoothing applied before classification. A [1, 2, 1] binomial kernel:
+/// vertical alone evens out the interlaced chroma of analogue cameras
+/// (alternate rows of a dot in different colours); 3 x 3 also damps pixel
+/// noise. Centroids of symmetric blobs do not move.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Smoothing {
+    None,
+    Vertical,
+    #[default]
+    Binomial3x3,
+}
+
+/// A horizontal run of pixels with the same class mask, `x0..x1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Run {
+    pub y: u16,
+    pub x0: u16,
+    pub x1: u16,
+    pub mask: u8,
+}
+
+/// One connected region of one colour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blob {
+    pub colour: ColourName,
+    /// Pixels.
+    pub area: u32,
+    /// Centroid, pixel centres at integers.
+    pub cx: f64,
+    pub cy: f64,
+    /// Bounding box, inclusive.
+    pub x_min: u16,
+    pub y_min: u16,
+    pub x_max: u16,
+    pub y_max: u16,
+}
+
+impl Blob {
+    pub fn width(&self) -> u32 {
+        (self.x_max - self.x_min) as u32 + 1
+    }
+    pub fn height(&self) -> u32 {
+        (self.y_max - self.y_min) as u32 + 1
+    }
+    /// Area / bounding-box area: 0.785 for a disc, 1 for a square, small
+    /// for lines and rings.
+    pub fn fill(&self) -> f64 {
+        self.area as f64 / (self.width() * self.height()) as f64
+    }
+}
+
+/// Scratch state reused from frame to frame (no allocation once warm).
+#[derive(Debug, Default, Clone)]
+pub struct Segmenter {
+    vert: Vec<u16>,
+    row_rgb: Vec<u8>,
+    row_cls: Vec<u8>,
+    runs: Vec<Run>,
+    crun: Vec<(u16, u16, u16)>,
+    parent: Vec<u32>,
+    acc: Vec<Acc>,
+    /// Blobs of the last [`Segmenter::segment`] call, by colour.
+    pub blobs: [Vec<Blob>; 5],
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Acc {
+    area: u32,
+    sx: u64,
+    sy: u64,
+    x_min: u16,
+    y_min: u16,
+    x_max: u16,
+    y_max: u16,
+}
+
+impl Segmenter {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Runs of the last call (row order, then x order).
+    pub fn runs(&self) -> &[Run] {
+        &self.runs
+    }
+
+    /// Classify `rgb` (width x height, 3 bytes a pixel, row-major) inside
+    /// `rows[y] = (x_start, x_end)` and find the blobs of each colour with
+    /// at least `min_area` pixels. `rows.len()` must equal `height` and
+    /// every `x_end <= width`; the caller (the detector) guarantees it.
+    pub fn segment(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+        min_area: u32,
+    ) {
+        debug_assert_eq!(rgb.len(), width * height * 3);
+        debug_assert_eq!(rows.len(), height);
+        self.runs.clear();
+        self.vert.resize(width * 3, 0);
+        self.row_rgb.resize(width * 3, 0);
+        self.row_cls.resize(width + 8, 0);
+        let stride = width * 3;
+        for (y, &(xs, xe)) in rows.iter().enumerate() {
+            let (xs, xe) = (xs as usize, (xe as usize).min(width));
+            if xs >= xe {
+                continue;
+            }
+            let (a, b) = (xs * 3, xe * 3);
+            let cur = &rgb[y * stride..(y + 1) * stride];
+            let row: &[u8] = match smoothing {
+                Smoothing::None => cur,
+                Smoothing::Vertical | Smoothing::Binomial3x3 => {
+                    let up = &rgb[y.saturating_sub(1) * stride..][..stride];
+                    let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
+                    if smoothing == Smoothing::Vertical {
+                        for i in a..b {
+                            self.row_rgb[i] = ((up[i] as u16
+                                + 2 * cur[i] as u16
+                                + down[i] as u16
+                                + 2)
+                                >> 2) as u8;
+                        }
+                    } else {
+                        for i in a..b {
+                            self.vert[i] = up[i] as u16 + 2 * cur[i] as u16 + down[i] as u16;
+                        }
+                        // horizontal neighbours are 3 bytes away; clamp at the
+                        // processed range's ends
+                        let v = &self.vert;
+                        let out = &mut self.row_rgb;
+                        for i in a..(a + 3).min(b) {
+                            let r = if i + 3 < b { v[i + 3] } else { v[i] };
+                            out[i] = ((3 * v[i] + r + 8) >> 4) as u8;
+                        }
+                        if b >= a + 6 {
+                            for i in a + 3..b - 3 {
+                                out[i] = ((v[i - 3] + 2 * v[i] + v[i + 3] + 8) >> 4) as u8;
+                            }
+                        }
+                        for i in (b.saturating_sub(3)).max(a + 3)..b {
+                            out[i] = ((v[i - 3] + 3 * v[i] + 8) >> 4) as u8;
+                        }
+                    }
+                    &self.row_rgb
+                }
+            };
+            let cls = &mut self.row_cls;
+            for (x, px) in (xs..xe).zip(row[a..b].chunks_exact(3)) {
+                cls[x] = lut.classify(px[0], px[1], px[2]);
+            }
+            run_length(&cls[xs..xe], xs, y as u16, &mut self.runs);
+        }
+        for (i, c) in ColourName::ALL.into_iter().enumerate() {
+            let mut blobs = std::mem::take(&mut self.blobs[i]);
+            self.components(c, min_area, &mut blobs);
+            self.blobs[i] = blobs;
+        }
+    }
+
+    /// Union-find over the runs that contain colour `c` (8-connected).
+    fn components(&mut self, c: ColourName, min_area: u32, out: &mut Vec<Blob>) {
+        out.clear();
+        let bit = colour_bit(c);
+        // merge horizontally adjacent runs holding the bit: (y, x0, x1)
+        self.crun.clear();
+        for r in self.runs.iter().filter(|r| r.mask & bit != 0) {
+            if let Some(last) = self.crun.last_mut() {
+                if last.0 == r.y && last.2 == r.x0 {
+                    last.2 = r.x1;
+                    continue;
+                }
+            }
+            self.crun.push((r.y, r.x0, r.x1));
+        }
+        let n = self.crun.len();
+        self.parent.clear();
+        self.parent.extend(0..n as u32);
+        // two pointers: previous row's runs [p0, p1), current row's [c0, c1)
+        let (mut p0, mut p1) = (0usize, 0usize);
+        let mut c0 = 0usize;
+        while c0 < n {
+            let y = self.crun[c0].0;
+            let mut c1 = c0;
+            while c1 < n && self.crun[c1].0 == y {
+                c1 += 1;
+            }
+            if p1 > p0 && self.crun[p0].0 + 1 == y {
+                let mut j = p0;
+                for i in c0..c1 {
+                    let (_, x0, x1) = self.crun[i];
+                    // 8-connected: touch if [x0-1, x1] overlaps [px0, px1)
+                    while j < p1 && self.crun[j].2 < x0 {
+                        j += 1;
+                    }
+                    let mut k = j;
+                    while k < p1 && self.crun[k].1 <= x1 {
+                        union(&mut self.parent, i as u32, k as u32);
+                        k += 1;
+                    }
+                }
+            }
+            p0 = c0;
+            p1 = c1;
+            c0 = c1;
+        }
+        self.acc.clear();
+        self.acc.resize(
+            n,
+            Acc {
+                area: 0,
+                sx: 0,
+                sy: 0,
+                x_min: u16::MAX,
+                y_min: u16::MAX,
+                x_max: 0,
+                y_max: 0,
+            },
+        );
+        for i in 0..n {
+            let root = find(&mut self.parent, i as u32) as usize;
+            let (y, x0, x1) = self.crun[i];
+            let len = (x1 - x0) as u32;
+            let a = &mut self.acc[root];
+            a.area += len;
+            // sum of x over x0..x1; (x0 + x1 - 1) * len is always even
+            a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64 / 2;
+            a.sy += y as u64 * len as u64;
+            a.x_min = a.x_min.min(x0);
+            a.x_max = a.x_max.max(x1 - 1);
+            a.y_min = a.y_min.min(y);
+            a.y_max = a.y_max.max(y);
+        }
+        for (i, a) in self.acc.iter().enumerate() {
+            if self.parent[i] as usize == i && a.area >= min_area.max(1) {
+                out.push(Blob {
+                    colour: c,
+                    area: a.area,
+                    cx: a.sx as f64 / a.area as f64,
+                    cy: a.sy as f64 / a.area as f64,
+                    x_min: a.x_min,
+                    y_min: a.y_min,
+                    x_max: a.x_max,
+                    y_max: a.y_max,
+                });
+            }
+        }
+        out.sort_by(|a, b| b.area.cmp(&a.area));
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize];
+        i = p;
+    }
+    i
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        // keep the smaller index as root: roots stay first in their set
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        parent[hi as usize] = lo;
+    }
+}
+
+/// Append the non-zero runs of one classified row (`cls[0]` is pixel `x0`).
+fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
+    let n = cls.len();
+    let mut x = 0;
+    while x < n {
+        // skip background eight pixels at a time
+        while x + 8 <= n && u64::from_ne_bytes(cls[x..x + 8].try_into().unwrap()) == 0 {
+            x += 8;
+        }
+        while x < n && cls[x] == 0 {
+            x += 1;
+        }
+        if x >= n {
+            break;
+        }
+        let m = cls[x];
+        let start = x;
+        while x < n && cls[x] == m {
+            x += 1;
+        }
+        runs.push(Run {
+            y,
+            x0: (x0 + start) as u16,
+            x1: (x0 + x) as u16,
+            mask: m,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibration::Calibration;
+
+    fn image(w: usize, h: usize, f: impl Fn(usize, usize) -> [u8; 3]) -> Vec<u8> {
+        let mut v = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                v.extend_from_slice(&f(x, y));
+            }
+        }
+        v
+    }
+
+    fn seg(rgb: &[u8], w: usize, h: usize, s: Smoothing) -> Segmenter {
+        let lut = ColourLut::new(&Calibration::default());
+        let rows = vec![(0u16, w as u16); h];
+        let mut sg = Segmenter::new();
+        sg.segment(rgb, w, h, &rows, &lut, s, 1);
+        sg
+    }
+
+    const GREY: [u8; 3] = [100, 100, 100];
+    const YELLOW: [u8; 3] = [230, 220, 30];
+    const RED: [u8; 3] = [240, 10, 10];
+
+    #[test]
+    fn disc_blob_has_its_centroid_area_and_box() {
+        let (w, h) = (64, 48);
+        let rgb = image(w, h, |x, y| {
+            let (dx, dy) = (x as f64 - 20.0, y as f64 - 30.0);
+            if dx * dx + dy * dy <= 25.0 {
+                YELLOW
+            } else {
+                GREY
+            }
+        });
+        let sg = seg(&rgb, w, h, Smoothing::None);
+        let b = &sg.blobs[1];
+        assert_eq!(b.len(), 1, "{b:?}");
+        assert_eq!(b[0].colour, ColourName::Yellow);
+        assert_eq!(b[0].area, 81);
+        assert!((b[0].cx - 20.0).abs() < 1e-9 && (b[0].cy - 30.0).abs() < 1e-9);
+        assert_eq!((b[0].x_min, b[0].x_max, b[0].y_min, b[0].y_max), (15, 25, 25, 35));
+        assert!(sg.blobs[0].is_empty());
+        // smoothing keeps the centroid of a symmetric blob
+        let sg = seg(&rgb, w, h, Smoothing::Binomial3x3);
+        let b = &sg.blobs[1];
+        assert_eq!(b.len(), 1);
+        assert!((b[0].cx - 20.0).abs() < 1e-9 && (b[0].cy - 30.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn u_shape_joins_and_diagonals_are_8_connected() {
+        let (w, h) = (20, 10);
+        // a U: two columns joined at the bottom, plus a diagonal chain
+        let rgb = image(w, h, |x, y| {
+            let u = (y >= 2 && y <= 6 && (x == 2 || x == 6)) || (y == 6 && (2..=6).contains(&x));
+            let d = x >= 10 && x <= 14 && y == x - 10 + 2;
+            if u || d { RED } else { GREY }
+        });
+        let sg = seg(&rgb, w, h, Smoothing::None);
+        let b = &sg.blobs[0];
+        assert_eq!(b.len(), 2, "{b:?}");
+        assert_eq!(b[0].area, 13);
+        assert_eq!(b[1].area, 5);
+    }
+
+    #[test]
+    fn rows_limit_the_classified_area() {
+        let (w, h) = (32, 8);
+        let rgb = image(w, h, |_, _| YELLOW);
+        let lut = ColourLut::new(&Calibration::default());
+        let rows: Vec<(u16, u16)> = (0..h).map(|y| if y < 4 { (4, 10) } else { (0, 0) }).collect();
+        let mut sg = Segmenter::new();
+        sg.segment(&rgb, w, h, &rows, &lut, Smoothing::Binomial3x3, 1);
+        assert_eq!(sg.blobs[1].len(), 1);
+        assert_eq!(sg.blobs[1][0].area, 24);
+        assert_eq!((sg.blobs[1][0].x_min, sg.blobs[1][0].x_max), (4, 9));
+    }
+
+    #[test]
+    fn interlaced_chroma_is_joined_by_vertical_smoothing() {
+        // a yellow square whose odd rows are grey-ish yellow: unsmoothed it
+        // splits into rows, smoothed it is one blob
+        let (w, h) = (30, 30);
+        let rgb = image(w, h, |x, y| {
+            if (10..20).contains(&x) && (10..20).contains(&y) {
+                if y % 2 == 0 { YELLOW } else { [200, 190, 150] }
+            } else {
+                GREY
+            }
+        });
+        assert!(seg(&rgb, w, h, Smoothing::None).blobs[1].len() >= 4);
+        let sg = seg(&rgb, w, h, Smoothing::Vertical);
+        assert_eq!(sg.blobs[1].len(), 1, "{:?}", sg.blobs[1]);
+    }
+}
