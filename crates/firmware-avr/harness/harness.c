@@ -1,0 +1,586 @@
+/*
+ * simavr test harness for the Touchline ATmega328P firmware.
+ *
+ * Loads the ELF into simavr's ATmega328P at 16 MHz, plays the radio (answers
+ * the AT set-up, feeds radio packets on USART0 at 115200-baud byte spacing),
+ * models the wheels (quadrature encoder edges on PC0..PC3 at a speed
+ * proportional to the motor PWM: 255 = 1 m/s, 698 um per count), samples the
+ * actuator pins every 0.1 ms, and checks acks and pin activity.
+ *
+ * Usage: harness FIRMWARE.elf [ROBOT_ID]
+ * Prints one line per check ("ok"/"FAIL"), the measurements, and a final
+ * "N passed, N failed"; exits 1 if any check failed.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <avr_ioport.h>
+#include <avr_uart.h>
+#include <sim_avr.h>
+#include <sim_cycle_timers.h>
+#include <sim_elf.h>
+#include <sim_irq.h>
+
+#define F_CPU 16000000ULL
+#define MS(x) ((avr_cycle_count_t)((x) * (F_CPU / 1000)))
+/* 10 bits per byte at the AVR's real 117647 baud (U2X, UBRR 16): 1360 cycles. */
+#define BYTE_CYCLES 1360
+#define SAMPLE_CYCLES 1600 /* 0.1 ms */
+#define TICKS_PER_S_FULL (1000000.0 / 698.0) /* 1 m/s at PWM 255 */
+#define UM_PER_TICK 698.0
+
+/* Data-space addresses (ATmega328P datasheet, register summary). */
+#define A_PORTB 0x25
+#define A_PORTC 0x28
+#define A_PORTD 0x2B
+#define A_OCR1AL 0x88
+#define A_OCR1BL 0x8A
+#define A_OCR2B 0xB4
+
+static int passed, failed;
+static void check(int ok, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    printf("%s  ", ok ? "ok  " : "FAIL");
+    vprintf(fmt, ap);
+    printf("\n");
+    va_end(ap);
+    if (ok)
+        passed++;
+    else
+        failed++;
+}
+
+/* ------------------------------------------------------------ protocol */
+static const char B64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+static int b64val(char c)
+{
+    const char *p = strchr(B64, c);
+    return (p && c) ? (int)(p - B64) : -1;
+}
+static void b64enc(const uint8_t *in, int n, char *out)
+{
+    int bits = 0, acc = 0, o = 0;
+    for (int i = 0; i < n; i++) {
+        acc = (acc << 8) | in[i];
+        bits += 8;
+        while (bits >= 6) {
+            bits -= 6;
+            out[o++] = B64[(acc >> bits) & 63];
+        }
+    }
+    if (bits > 0)
+        out[o++] = B64[(acc << (6 - bits)) & 63];
+    out[o] = 0;
+}
+static void checksum(const char *s, char out[3])
+{
+    int e = 0, od = 0;
+    for (int i = 0; s[i]; i++) {
+        int v = b64val(s[i]);
+        if (i % 2 == 0)
+            e ^= v;
+        else
+            od ^= v;
+    }
+    out[0] = B64[e & 63];
+    out[1] = B64[od & 63];
+    out[2] = 0;
+}
+/* Build "<to><from><b64(data)><ck>\r\n"; returns the checksum in ck. */
+static void make_packet(char to, char from, const uint8_t *data, int n, char *out, char ck[3])
+{
+    char body[128];
+    body[0] = to;
+    body[1] = from;
+    b64enc(data, n, body + 2);
+    checksum(body, ck);
+    sprintf(out, "%s%s\r\n", body, ck);
+}
+
+/* ------------------------------------------------------------ simulator */
+static avr_t *avr;
+static char robot = '2';
+static const char *elf_path;
+static avr_irq_t *uart_in;
+static avr_irq_t *pc_irq[4];
+
+static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
+{
+    (void)a;
+    (void)how_long; /* run as fast as possible, not in real time */
+}
+
+/* Bytes the AVR sent, with the cycle of each UDR write. */
+#define TXMAX 8192
+static uint8_t tx[TXMAX];
+static avr_cycle_count_t tx_cycle[TXMAX];
+static int tx_n;
+
+/* Bytes to feed the AVR, one per byte time. */
+static uint8_t inq[4096];
+static int in_head, in_tail, feeding;
+static avr_cycle_count_t last_in_cycle;
+static avr_cycle_count_t feed_cb(avr_t *a, avr_cycle_count_t when, void *p)
+{
+    (void)a;
+    (void)p;
+    if (in_head == in_tail) {
+        feeding = 0;
+        return 0;
+    }
+    avr_raise_irq(uart_in, inq[in_tail++]);
+    last_in_cycle = when;
+    return when + BYTE_CYCLES;
+}
+static void send_bytes(const char *s, int n)
+{
+    for (int i = 0; i < n; i++)
+        inq[in_head++] = (uint8_t)s[i];
+    if (!feeding) {
+        feeding = 1;
+        avr_cycle_timer_register(avr, 1, feed_cb, NULL);
+    }
+}
+static void send_str(const char *s) { send_bytes(s, (int)strlen(s)); }
+
+/* The radio in command mode: answer "OK\r" 2 ms after the guard and after
+ * each CR, until ATDN. */
+static int radio_answers = 1, radio_in_cmd = 0, radio_done = 0;
+static char radio_line[128];
+static int radio_line_n;
+static char radio_log[1024]; /* everything the AVR sent to the radio in command mode */
+static avr_cycle_count_t ok_cb(avr_t *a, avr_cycle_count_t when, void *p)
+{
+    (void)a;
+    (void)when;
+    (void)p;
+    send_str("OK\r");
+    return 0;
+}
+static const char *guard = "~~~";
+static void uart_out_cb(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    uint8_t b = (uint8_t)value;
+    if (tx_n < TXMAX) {
+        tx[tx_n] = b;
+        tx_cycle[tx_n] = avr->cycle;
+        tx_n++;
+    }
+    if (radio_done)
+        return;
+    size_t L = strlen(radio_log);
+    if (L + 1 < sizeof radio_log) {
+        radio_log[L] = (char)b;
+        radio_log[L + 1] = 0;
+    }
+    if (radio_line_n + 1 < (int)sizeof radio_line)
+        radio_line[radio_line_n++] = (char)b;
+    radio_line[radio_line_n] = 0;
+    if (!radio_in_cmd) {
+        if (strstr(radio_line, guard)) {
+            radio_in_cmd = 1;
+            radio_line_n = 0;
+            if (radio_answers)
+                avr_cycle_timer_register(avr, MS(2), ok_cb, NULL);
+        }
+    } else if (b == '\r') {
+        if (strcmp(radio_line, "ATDN\r") == 0)
+            radio_done = 1;
+        radio_line_n = 0;
+        if (radio_answers)
+            avr_cycle_timer_register(avr, MS(2), ok_cb, NULL);
+    }
+}
+
+/* ------------------------------------------------------------ pins */
+typedef struct {
+    int left, right; /* signed PWM; 0 coast */
+    int lbrake, rbrake;
+    int kick;
+    int grab; /* 0 stop, 1 open, -1 close (with pwm) */
+    int grab_pwm;
+    int led;
+} pins_t;
+static pins_t read_pins(void)
+{
+    uint8_t pb = avr->data[A_PORTB], pd = avr->data[A_PORTD];
+    pins_t s;
+    memset(&s, 0, sizeof s);
+    int l1 = !!(pd & 0x80), l2 = !!(pb & 0x08), r1 = !!(pb & 0x10), r2 = !!(pd & 0x04);
+    int lp = avr->data[A_OCR1AL], rp = avr->data[A_OCR1BL];
+    s.lbrake = l1 && l2;
+    s.rbrake = r1 && r2;
+    s.left = (l1 && !l2) ? lp : (!l1 && l2) ? -lp : 0;
+    s.right = (r1 && !r2) ? rp : (!r1 && r2) ? -rp : 0;
+    s.kick = !!(pd & 0x10);
+    int go = !!(pd & 0x20), gc = !!(pd & 0x40);
+    s.grab_pwm = avr->data[A_OCR2B];
+    s.grab = (go && !gc && s.grab_pwm) ? 1 : (gc && !go && s.grab_pwm) ? -1 : 0;
+    s.led = !!(pb & 0x20);
+    return s;
+}
+
+#define LOGMAX 20000
+typedef struct {
+    avr_cycle_count_t cycle;
+    pins_t p;
+} change_t;
+static change_t changes[LOGMAX];
+static int n_changes;
+static pins_t cur;
+
+/* Wheel model */
+static double wheel_pos[2];  /* ticks, fractional */
+static long wheel_ticks[2];  /* emitted ticks */
+static const uint8_t GRAY[4] = {0, 1, 3, 2}; /* (A<<1|B): 00 01 11 10 */
+static void emit_wheel(int w)
+{
+    uint8_t g = GRAY[((wheel_ticks[w] % 4) + 4) % 4];
+    avr_raise_irq(pc_irq[2 * w], (g >> 1) & 1);  /* A */
+    avr_raise_irq(pc_irq[2 * w + 1], g & 1);     /* B */
+}
+
+static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p)
+{
+    (void)a;
+    (void)p;
+    pins_t s = read_pins();
+    if (memcmp(&s, &cur, sizeof s) != 0 && n_changes < LOGMAX) {
+        changes[n_changes].cycle = when;
+        changes[n_changes].p = s;
+        n_changes++;
+    }
+    cur = s;
+    int v[2] = {s.left, s.right};
+    for (int w = 0; w < 2; w++) {
+        wheel_pos[w] += v[w] / 255.0 * TICKS_PER_S_FULL * (SAMPLE_CYCLES / (double)F_CPU);
+        long t = (long)floor(wheel_pos[w]);
+        while (t != wheel_ticks[w]) {
+            wheel_ticks[w] += (t > wheel_ticks[w]) ? 1 : -1;
+            emit_wheel(w);
+        }
+    }
+    return when + SAMPLE_CYCLES;
+}
+
+/* ------------------------------------------------------------ running */
+static avr_cycle_count_t busy_cycles;
+static int crashed;
+static void run_until(avr_cycle_count_t end)
+{
+    while (avr->cycle < end) {
+        int before = avr->state;
+        avr_cycle_count_t c0 = avr->cycle;
+        int st = avr_run(avr);
+        if (before == cpu_Running)
+            busy_cycles += avr->cycle - c0;
+        if (st == cpu_Done || st == cpu_Crashed) {
+            crashed = 1;
+            printf("simavr: cpu stopped (state %d) at cycle %llu\n", st, (unsigned long long)avr->cycle);
+            return;
+        }
+    }
+}
+static void run_ms(double ms) { run_until(avr->cycle + MS(ms)); }
+
+static int tx_find(int from, const char *s)
+{
+    int n = (int)strlen(s);
+    for (int i = from; i + n <= tx_n; i++)
+        if (memcmp(tx + i, s, n) == 0)
+            return i;
+    return -1;
+}
+
+static void boot(const char *elf, int answer)
+{
+    elf_firmware_t f;
+    memset(&f, 0, sizeof f);
+    if (elf_read_firmware(elf, &f)) {
+        fprintf(stderr, "cannot read %s\n", elf);
+        exit(2);
+    }
+    if (avr)
+        avr_terminate(avr);
+    avr = avr_make_mcu_by_name("atmega328p");
+    if (!avr) {
+        fprintf(stderr, "simavr has no atmega328p\n");
+        exit(2);
+    }
+    avr_init(avr);
+    avr->sleep = no_sleep;
+    f.frequency = F_CPU;
+    avr_load_firmware(avr, &f);
+    avr->frequency = F_CPU;
+
+    uint32_t flags = 0;
+    avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+    flags &= ~AVR_UART_FLAG_STDIO;
+    avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_out_cb, NULL);
+    for (int i = 0; i < 4; i++)
+        pc_irq[i] = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), i);
+
+    tx_n = 0;
+    in_head = in_tail = feeding = 0;
+    radio_answers = answer;
+    radio_in_cmd = radio_done = 0;
+    radio_line_n = 0;
+    radio_log[0] = 0;
+    n_changes = 0;
+    memset(&cur, 0, sizeof cur);
+    memset(wheel_pos, 0, sizeof wheel_pos);
+    memset(wheel_ticks, 0, sizeof wheel_ticks);
+    busy_cycles = 0;
+    crashed = 0;
+    avr_cycle_timer_register(avr, SAMPLE_CYCLES, sample_cb, NULL);
+}
+
+/* Boot and wait past the radio set-up; then put the encoder pins in the
+ * model's state. (simavr copies a PORT write of input pins into PIN: the
+ * firmware's pull-up enable at init makes PC0..PC3 read 1 until the harness
+ * drives them; a real encoder drives them from the start. The firmware writes
+ * PORTC only at init, so nothing overwrites the modelled encoder levels.) */
+static void boot_ready(int answer, double ms)
+{
+    boot(elf_path, answer);
+    run_ms(ms);
+    for (int i = 0; i < 4; i++) { /* force a change: simavr filters repeated values */
+        avr_raise_irq(pc_irq[i], 1);
+        avr_raise_irq(pc_irq[i], 0);
+    }
+    for (int w = 0; w < 2; w++)
+        emit_wheel(w);
+    run_ms(1);
+}
+
+/* Time (ms since the cycle `from`) of the first pin change at or after
+ * `from` for which pred() holds; -1 if none. */
+typedef int (*pred_t)(const pins_t *);
+static double first_change(avr_cycle_count_t from, pred_t pred, int *index)
+{
+    for (int i = 0; i < n_changes; i++)
+        if (changes[i].cycle >= from && pred(&changes[i].p)) {
+            if (index)
+                *index = i;
+            return (changes[i].cycle - from) / (double)MS(1);
+        }
+    return -1;
+}
+static int p_motors_fwd(const pins_t *p) { return p->left > 0 && p->right > 0; }
+static int p_motors_stopped(const pins_t *p) { return p->left == 0 && p->right == 0; }
+static int p_motors_any(const pins_t *p) { return p->left != 0 || p->right != 0; }
+static int p_kick_on(const pins_t *p) { return p->kick; }
+static int p_kick_off(const pins_t *p) { return !p->kick; }
+static int p_grab_any(const pins_t *p) { return p->grab != 0; }
+
+/* ------------------------------------------------------------ tests */
+
+static void test_radio_setup(void)
+{
+    printf("\n# radio set-up, radio answering\n");
+    boot_ready(1, 400);
+    char expect[256];
+    const char *ch = robot == '1' ? "60" : "67";
+    snprintf(expect, sizeof expect,
+             "~~~ATEE1\rATAC\rATEK00000000000000000000000000000000\rATID6810\rATCN%s\rATAC\rATWR\rATDN\r", ch);
+    check(strcmp(radio_log, expect) == 0, "AT sequence byte-exact (%d bytes sent)", (int)strlen(radio_log));
+    if (strcmp(radio_log, expect) != 0) {
+        printf("      sent:     ");
+        for (const char *c = radio_log; *c; c++)
+            printf(*c == '\r' ? "\\r" : "%c", *c);
+        printf("\n");
+    }
+    check(cur.led == 1, "LED (D13) lit: every set-up step answered");
+    check(cur.left == 0 && cur.right == 0 && !cur.kick && cur.grab == 0, "actuators off after boot");
+}
+
+static void test_radio_silent(void)
+{
+    printf("\n# radio set-up, no radio answering\n");
+    boot(elf_path, 0);
+    run_ms(1000);
+    check(strcmp(radio_log, "~~~") == 0, "only the guard was sent before its timeout (sent %d bytes)",
+          (int)strlen(radio_log));
+    run_ms(300); /* past STARTUP 100 + GUARD_TIMEOUT 1000 */
+    check(cur.led == 0, "LED (D13) off: set-up not answered");
+    /* The firmware must now run: a packet gets acked. */
+    uint8_t prog[] = {0x00, 0x0a, 0x00}; /* wait 10 */
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    int mark = tx_n;
+    send_str(pkt);
+    run_ms(50);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    check(tx_find(mark, ack) == mark, "after the set-up timed out, a packet is acked (%s)", pkt);
+}
+
+static void test_move_kick(void)
+{
+    printf("\n# move 300; kick 200 for robot %c\n", robot);
+    boot_ready(1, 400);
+    /* Idle baseline: busy cycles over 300 ms with nothing arriving. */
+    avr_cycle_count_t b0 = busy_cycles;
+    run_ms(300);
+    double idle_per_ms = (busy_cycles - b0) / 300.0;
+
+    uint8_t prog[] = {0x02, 0x2c, 0x01, 0x04, 0xc8, 0x00}; /* move 300; kick 200 */
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    int mark = tx_n;
+    avr_cycle_count_t t0 = avr->cycle;
+    send_str(pkt);
+    run_ms(5000);
+    int pos = tx_find(mark, ack);
+    check(pos == mark && tx_n == mark + (int)strlen(ack), "ack byte-exact and alone: %.*s (packet %.*s)",
+          (int)strlen(ack) - 2, ack, (int)strlen(pkt) - 2, pkt);
+    double pkt_ms = (last_in_cycle - t0) / (double)MS(1);
+    if (pos >= 0) {
+        double ack_ms = (tx_cycle[pos] - last_in_cycle) / (double)MS(1);
+        check(ack_ms >= 0 && ack_ms < 2.0, "ack starts %.3f ms after the packet's last byte", ack_ms);
+    }
+    int i_on, i_off;
+    double on = first_change(t0, p_motors_fwd, &i_on);
+    check(on >= 0, "both motors driven forward, %.1f ms after the packet started (%.1f ms long)", on, pkt_ms);
+    double off = on >= 0 ? first_change(changes[i_on].cycle, p_motors_stopped, &i_off) : -1;
+    if (on >= 0) {
+        printf("      PWM at start: left %d right %d\n", changes[i_on].p.left, changes[i_on].p.right);
+    }
+    double mm_l = wheel_ticks[0] * UM_PER_TICK / 1000.0, mm_r = wheel_ticks[1] * UM_PER_TICK / 1000.0;
+    check(off >= 0, "motors stopped again %.1f ms after they started", off - on);
+    check(fabs(mm_l - 300) < 15 && fabs(mm_r - 300) < 15,
+          "modelled wheels travelled %.1f mm / %.1f mm (encoder counts %ld / %ld), target 300", mm_l, mm_r,
+          wheel_ticks[0], wheel_ticks[1]);
+    int i_k, i_k2;
+    double k_on = first_change(t0, p_kick_on, &i_k);
+    double k_off = k_on >= 0 ? first_change(changes[i_k].cycle, p_kick_off, &i_k2) : -1;
+    check(k_on >= 0 && k_off >= 0, "kicker pulsed");
+    if (k_on >= 0 && k_off >= 0) {
+        double len = k_off - k_on;
+        check(fabs(len - 200) <= 3, "kick pulse %.1f ms long (programmed 200 +- 3)", len);
+        check(off >= 0 && k_on >= off, "kick (%.1f ms) after the move ended (%.1f ms)", k_on, off);
+        int pulses = 0;
+        for (int i = 1; i < n_changes; i++)
+            if (changes[i].cycle >= t0 && changes[i].p.kick && !changes[i - 1].p.kick)
+                pulses++;
+        check(pulses == 1, "exactly one kick pulse (%d)", pulses);
+    }
+    double g = first_change(t0, p_grab_any, NULL);
+    check(g >= 0, "grabber motor used around the kick (first at %.1f ms)", g);
+    check(!cur.kick && cur.left == 0 && cur.right == 0 && cur.grab == 0, "everything off at the end");
+    printf("      timeline (ms after the packet started):\n");
+    for (int i = 0; i < n_changes; i++)
+        if (changes[i].cycle >= t0)
+            printf("      %8.1f  L %4d R %4d%s kick %d grab %2d/%3d\n", (changes[i].cycle - t0) / (double)MS(1),
+                   changes[i].p.left, changes[i].p.right, changes[i].p.lbrake ? " brake" : "", changes[i].p.kick,
+                   changes[i].p.grab, changes[i].p.grab_pwm);
+
+    /* Cycles per packet: busy cycles in a window holding one packet, minus
+     * an idle window of the same length. The program is "wait 1" so the
+     * robot does nothing afterwards. */
+    run_ms(200);
+    uint8_t prog2[] = {0x00, 0x01, 0x00};
+    make_packet(robot, 'c', prog2, sizeof prog2, pkt, ck);
+    b0 = busy_cycles;
+    run_ms(50);
+    double idle50 = (double)(busy_cycles - b0);
+    b0 = busy_cycles;
+    mark = tx_n;
+    send_str(pkt);
+    run_ms(50);
+    double with50 = (double)(busy_cycles - b0);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    check(tx_find(mark, ack) == mark, "second packet acked too");
+    printf("MEASURE idle_cycles_per_ms %.0f\n", idle_per_ms);
+    printf("MEASURE cycles_per_packet %.0f (packet of %d bytes incl. CR LF, program of %d bytes; window 50 ms: "
+           "%.0f busy with, %.0f without)\n",
+           with50 - idle50, (int)strlen(pkt), (int)sizeof prog2, with50, idle50);
+    uint8_t prog3[] = {0x02, 0x2c, 0x01, 0x04, 0xc8, 0x00};
+    make_packet(robot, 'c', prog3, sizeof prog3, pkt, ck);
+    (void)prog3;
+}
+
+static void test_not_for_us(void)
+{
+    printf("\n# packets to ignore\n");
+    boot_ready(1, 400);
+    uint8_t prog[] = {0x02, 0x2c, 0x01};
+    char pkt[128], ck[3];
+    char other = robot == '1' ? '2' : '1';
+    make_packet(other, 'c', prog, sizeof prog, pkt, ck);
+    int mark = tx_n;
+    avr_cycle_count_t t0 = avr->cycle;
+    send_str(pkt);
+    run_ms(200);
+    check(tx_n == mark, "packet for robot %c: no ack (%d bytes sent)", other, tx_n - mark);
+    check(first_change(t0, p_motors_any, NULL) < 0, "packet for robot %c: motors untouched", other);
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    char *ckp = pkt + strlen(pkt) - 4;
+    *ckp = (*ckp == 'A') ? 'B' : 'A'; /* corrupt the checksum */
+    mark = tx_n;
+    t0 = avr->cycle;
+    send_str(pkt);
+    run_ms(200);
+    check(tx_n == mark, "bad checksum: no ack");
+    check(first_change(t0, p_motors_any, NULL) < 0, "bad checksum: motors untouched");
+}
+
+static void test_replace(void)
+{
+    printf("\n# a new program replaces a move\n");
+    boot_ready(1, 400);
+    uint8_t prog[] = {0x02, 0xd0, 0x07}; /* move 2000 */
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    avr_cycle_count_t t0 = avr->cycle;
+    send_str(pkt);
+    run_ms(300);
+    check(cur.left > 0 && cur.right > 0, "moving 300 ms into move 2000");
+    /* empty program: cancels everything interruptible */
+    make_packet(robot, 'c', NULL, 0, pkt, ck);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    int mark = tx_n;
+    avr_cycle_count_t t1 = avr->cycle;
+    send_str(pkt);
+    run_ms(100);
+    check(tx_find(mark, ack) == mark, "empty program acked (%.*s)", (int)strlen(pkt) - 2, pkt);
+    double stop = first_change(t1, p_motors_stopped, NULL);
+    check(stop >= 0 && stop < 5, "motors stopped %.2f ms after the empty program started", stop);
+    double mm = wheel_ticks[0] * UM_PER_TICK / 1000.0;
+    check(mm > 100 && mm < 500, "travelled %.0f mm of 2000 before the stop", mm);
+    (void)t0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: %s firmware.elf [robot id]\n", argv[0]);
+        return 2;
+    }
+    elf_path = argv[1];
+    if (argc > 2)
+        robot = argv[2][0];
+    char ck[3];
+    checksum("dt6bas2", ck);
+    check(strcmp(ck, "La") == 0, "harness checksum(\"dt6bas2\") == \"La\" (got %s)", ck);
+
+    test_radio_setup();
+    test_radio_silent();
+    test_move_kick();
+    test_not_for_us();
+    test_replace();
+    if (crashed)
+        check(0, "simulated CPU stopped or crashed");
+    printf("\n%d passed, %d failed\n", passed, failed);
+    return failed ? 1 : 0;
+}

@@ -1,0 +1,93 @@
+//! Boot-time radio set-up (REFERENCE.md, Radio): after `STARTUP_MS`, send the
+//! guard string, then each AT command with a CR, each awaiting `OK` for at
+//! most `REPLY_TIMEOUT_MS`.
+//!
+//! When no radio answers:
+//! - no `OK` to the guard within `GUARD_TIMEOUT_MS`: the radio is taken to be
+//!   absent or already in transparent mode with its settings stored
+//!   (`ATWR` of an earlier boot); the set-up stops there and the robot goes on
+//!   to normal operation;
+//! - a command without `OK` within `REPLY_TIMEOUT_MS`: it is counted as failed
+//!   and the next command is sent anyway (so `ATDN` still leaves command mode).
+//! Either way the firmware then runs; the LED on D13 is lit only when every
+//! step was answered. Bytes received during set-up are discarded.
+
+use crate::clock::millis;
+use crate::settings::{RADIO_CHANNEL, RADIO_GUARD, RADIO_KEY};
+use crate::uart;
+
+pub const STARTUP_MS: u32 = 100;
+pub const GUARD_TIMEOUT_MS: u32 = 1000;
+pub const REPLY_TIMEOUT_MS: u32 = 500;
+
+/// What the set-up achieved.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Setup {
+    /// The guard was answered.
+    pub command_mode: bool,
+    /// AT commands not answered with OK.
+    pub failed: u8,
+}
+
+impl Setup {
+    pub fn ok(&self) -> bool {
+        self.command_mode && self.failed == 0
+    }
+}
+
+/// Wait until `OK` arrives or `timeout_ms` passes.
+fn await_ok(timeout_ms: u32) -> bool {
+    let start = millis();
+    let mut prev = 0u8;
+    let mut buf = [0u8; 8];
+    while millis().wrapping_sub(start) < timeout_ms {
+        let n = uart::read(&mut buf);
+        for &b in &buf[..n] {
+            if prev == b'O' && b == b'K' {
+                return true;
+            }
+            prev = b;
+        }
+    }
+    false
+}
+
+fn command(parts: &[&str]) -> bool {
+    for p in parts {
+        uart::write_blocking(p.as_bytes());
+    }
+    uart::write_blocking(b"\r");
+    await_ok(REPLY_TIMEOUT_MS)
+}
+
+pub fn setup() -> Setup {
+    let start = millis();
+    while millis().wrapping_sub(start) < STARTUP_MS {}
+    uart::discard_input();
+
+    uart::write_blocking(RADIO_GUARD.as_bytes());
+    let mut result = Setup {
+        command_mode: await_ok(GUARD_TIMEOUT_MS),
+        failed: 0,
+    };
+    if result.command_mode {
+        let commands: [&[&str]; 8] = [
+            &["ATEE1"],
+            &["ATAC"],
+            &["ATEK", RADIO_KEY],
+            &["ATID6810"],
+            &["ATCN", RADIO_CHANNEL],
+            &["ATAC"],
+            &["ATWR"],
+            &["ATDN"],
+        ];
+        for c in commands {
+            if !command(c) {
+                result.failed += 1;
+            }
+        }
+    }
+    uart::flush();
+    uart::discard_input();
+    result
+}
