@@ -274,6 +274,7 @@ static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p)
 /* ------------------------------------------------------------ running */
 static avr_cycle_count_t busy_cycles;
 static int crashed;
+static unsigned min_sp = 0xffff; /* lowest stack pointer seen */
 static void run_until(avr_cycle_count_t end)
 {
     while (avr->cycle < end) {
@@ -282,6 +283,9 @@ static void run_until(avr_cycle_count_t end)
         int st = avr_run(avr);
         if (before == cpu_Running)
             busy_cycles += avr->cycle - c0;
+        unsigned sp = avr->data[0x5d] | (avr->data[0x5e] << 8);
+        if (sp < min_sp)
+            min_sp = sp;
         if (st == cpu_Done || st == cpu_Crashed) {
             crashed = 1;
             printf("simavr: cpu stopped (state %d) at cycle %llu\n", st, (unsigned long long)avr->cycle);
@@ -428,11 +432,6 @@ static void test_move_kick(void)
 {
     printf("\n# move 300; kick 200 for robot %c\n", robot);
     boot_ready(1, 400);
-    /* Idle baseline: busy cycles over 300 ms with nothing arriving. */
-    avr_cycle_count_t b0 = busy_cycles;
-    run_ms(300);
-    double idle_per_ms = (busy_cycles - b0) / 300.0;
-
     uint8_t prog[] = {0x02, 0x2c, 0x01, 0x04, 0xc8, 0x00}; /* move 300; kick 200 */
     char pkt[128], ck[3], ack[16];
     make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
@@ -451,24 +450,26 @@ static void test_move_kick(void)
     }
     int i_on, i_off;
     double on = first_change(t0, p_motors_fwd, &i_on);
-    check(on >= 0, "both motors driven forward, %.1f ms after the packet started (%.1f ms long)", on, pkt_ms);
-    double off = on >= 0 ? first_change(changes[i_on].cycle, p_motors_stopped, &i_off) : -1;
+    check(on >= 0, "both motors driven forward %.1f ms after the packet's first byte (packet %.1f ms long)", on,
+          pkt_ms);
+    double off = -1;
     if (on >= 0) {
         printf("      PWM at start: left %d right %d\n", changes[i_on].p.left, changes[i_on].p.right);
+        double d = first_change(changes[i_on].cycle, p_motors_stopped, &i_off);
+        off = d >= 0 ? on + d : -1;
     }
     double mm_l = wheel_ticks[0] * UM_PER_TICK / 1000.0, mm_r = wheel_ticks[1] * UM_PER_TICK / 1000.0;
-    check(off >= 0, "motors stopped again %.1f ms after they started", off - on);
+    check(off >= 0, "motors stopped again at %.1f ms, after %.1f ms of motion", off, off - on);
     check(fabs(mm_l - 300) < 15 && fabs(mm_r - 300) < 15,
-          "modelled wheels travelled %.1f mm / %.1f mm (encoder counts %ld / %ld), target 300", mm_l, mm_r,
+          "modelled wheels travelled %.1f mm / %.1f mm (encoder counts %ld / %ld), target 300 +- 15", mm_l, mm_r,
           wheel_ticks[0], wheel_ticks[1]);
     int i_k, i_k2;
     double k_on = first_change(t0, p_kick_on, &i_k);
-    double k_off = k_on >= 0 ? first_change(changes[i_k].cycle, p_kick_off, &i_k2) : -1;
-    check(k_on >= 0 && k_off >= 0, "kicker pulsed");
-    if (k_on >= 0 && k_off >= 0) {
-        double len = k_off - k_on;
-        check(fabs(len - 200) <= 3, "kick pulse %.1f ms long (programmed 200 +- 3)", len);
-        check(off >= 0 && k_on >= off, "kick (%.1f ms) after the move ended (%.1f ms)", k_on, off);
+    double k_len = k_on >= 0 ? first_change(changes[i_k].cycle, p_kick_off, &i_k2) : -1;
+    check(k_on >= 0 && k_len >= 0, "kicker pulsed");
+    if (k_on >= 0 && k_len >= 0) {
+        check(fabs(k_len - 200) <= 3, "kick pulse %.1f ms long (programmed 200 +- 3)", k_len);
+        check(off >= 0 && k_on >= off, "kick starts at %.1f ms, after the move ended (%.1f ms)", k_on, off);
         int pulses = 0;
         for (int i = 1; i < n_changes; i++)
             if (changes[i].cycle >= t0 && changes[i].p.kick && !changes[i - 1].p.kick)
@@ -476,38 +477,82 @@ static void test_move_kick(void)
         check(pulses == 1, "exactly one kick pulse (%d)", pulses);
     }
     double g = first_change(t0, p_grab_any, NULL);
-    check(g >= 0, "grabber motor used around the kick (first at %.1f ms)", g);
+    check(g >= 0 && off >= 0 && g >= off, "grabber motor used around the kick (first at %.1f ms)", g);
     check(!cur.kick && cur.left == 0 && cur.right == 0 && cur.grab == 0, "everything off at the end");
-    printf("      timeline (ms after the packet started):\n");
-    for (int i = 0; i < n_changes; i++)
-        if (changes[i].cycle >= t0)
-            printf("      %8.1f  L %4d R %4d%s kick %d grab %2d/%3d\n", (changes[i].cycle - t0) / (double)MS(1),
-                   changes[i].p.left, changes[i].p.right, changes[i].p.lbrake ? " brake" : "", changes[i].p.kick,
-                   changes[i].p.grab, changes[i].p.grab_pwm);
+    printf("      timeline, ms after the packet's first byte (motor-only changes thinned to every 25th):\n");
+    int motor_rows = 0;
+    for (int i = 0; i < n_changes; i++) {
+        if (changes[i].cycle < t0)
+            continue;
+        const pins_t *a = &changes[i].p, *b = i > 0 ? &changes[i - 1].p : NULL;
+        int motor_only = b && a->kick == b->kick && a->grab == b->grab && a->grab_pwm == b->grab_pwm &&
+                         a->left != 0 && a->right != 0;
+        if (motor_only && (motor_rows++ % 25) != 0)
+            continue;
+        printf("      %8.1f  L %4d R %4d%s  kick %d  grab %2d (pwm %3d)\n", (changes[i].cycle - t0) / (double)MS(1),
+               a->left, a->right, a->lbrake ? " brake" : "", a->kick, a->grab, a->grab_pwm);
+    }
+}
 
-    /* Cycles per packet: busy cycles in a window holding one packet, minus
-     * an idle window of the same length. The program is "wait 1" so the
-     * robot does nothing afterwards. */
-    run_ms(200);
-    uint8_t prog2[] = {0x00, 0x01, 0x00};
-    make_packet(robot, 'c', prog2, sizeof prog2, pkt, ck);
-    b0 = busy_cycles;
-    run_ms(50);
-    double idle50 = (double)(busy_cycles - b0);
-    b0 = busy_cycles;
-    mark = tx_n;
-    send_str(pkt);
-    run_ms(50);
-    double with50 = (double)(busy_cycles - b0);
+/* Extra busy CPU cycles that one packet costs: busy cycles over a window of
+ * WINDOW ms that holds the packet, minus those of an idle window of the same
+ * length just before (timer interrupt and poll every ms). The programs used
+ * here are waits, so the robot does nothing new afterwards. */
+#define WINDOW 50
+static double packet_cycles(char to, const uint8_t *prog, int n, int expect_ack, int *pkt_len)
+{
+    char pkt[128], ck[3], ack[16];
+    make_packet(to, 'c', prog, n, pkt, ck);
     snprintf(ack, sizeof ack, "c$%s\r\n", ck);
-    check(tx_find(mark, ack) == mark, "second packet acked too");
-    printf("MEASURE idle_cycles_per_ms %.0f\n", idle_per_ms);
-    printf("MEASURE cycles_per_packet %.0f (packet of %d bytes incl. CR LF, program of %d bytes; window 50 ms: "
-           "%.0f busy with, %.0f without)\n",
-           with50 - idle50, (int)strlen(pkt), (int)sizeof prog2, with50, idle50);
-    uint8_t prog3[] = {0x02, 0x2c, 0x01, 0x04, 0xc8, 0x00};
-    make_packet(robot, 'c', prog3, sizeof prog3, pkt, ck);
-    (void)prog3;
+    run_ms(100);
+    avr_cycle_count_t b0 = busy_cycles;
+    run_ms(WINDOW);
+    double idle = (double)(busy_cycles - b0);
+    b0 = busy_cycles;
+    int mark = tx_n;
+    send_str(pkt);
+    run_ms(WINDOW);
+    double with = (double)(busy_cycles - b0);
+    int acked = tx_find(mark, ack) == mark;
+    check(acked == expect_ack && (expect_ack || tx_n == mark), "%s: %s", pkt[0] == robot ? "ours" : "other robot's",
+          expect_ack ? "acked" : "not acked");
+    *pkt_len = (int)strlen(pkt);
+    return with - idle;
+}
+
+static void test_cycles(void)
+{
+    printf("\n# CPU cycles per received packet\n");
+    boot_ready(1, 400);
+    avr_cycle_count_t b0 = busy_cycles;
+    run_ms(1000);
+    printf("MEASURE idle: %.0f busy cycles per ms (of 16000: %.2f %%)\n", (busy_cycles - b0) / 1000.0,
+           (busy_cycles - b0) / 1000.0 / 160.0);
+    char other = robot == '1' ? '2' : '1';
+    uint8_t w1[] = {0x00, 0x01, 0x00};
+    uint8_t wmax[39];
+    for (int i = 0; i < 39; i += 3) {
+        wmax[i] = 0x00;
+        wmax[i + 1] = 0x01;
+        wmax[i + 2] = 0x00;
+    }
+    struct {
+        char to;
+        const uint8_t *p;
+        int n;
+        const char *what;
+    } cases[] = {
+        {robot, w1, 3, "wait 1 (3-byte program)"},
+        {robot, wmax, 39, "13 x wait 1 (39-byte program)"},
+        {other, w1, 3, "wait 1 for the other robot"},
+        {other, wmax, 39, "13 x wait 1 for the other robot"},
+    };
+    for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        int len = 0;
+        double c = packet_cycles(cases[i].to, cases[i].p, cases[i].n, cases[i].to == robot, &len);
+        printf("MEASURE packet %-34s %2d bytes on the wire: %6.0f cycles (%4.0f per byte, %.2f ms of CPU)\n",
+               cases[i].what, len, c, c / len, c / 16000.0);
+    }
 }
 
 static void test_not_for_us(void)
@@ -579,8 +624,10 @@ int main(int argc, char **argv)
     test_move_kick();
     test_not_for_us();
     test_replace();
+    test_cycles();
     if (crashed)
         check(0, "simulated CPU stopped or crashed");
+    printf("MEASURE min_stack_pointer 0x%04x\n", min_sp);
     printf("\n%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
 }

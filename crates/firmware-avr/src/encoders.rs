@@ -49,12 +49,7 @@ fn ab(bits: u8) -> u8 {
 fn PCINT1() {
     interrupt::free(|cs| {
         // SAFETY: read-only access to PINC.
-        let pins = unsafe { avr_device::atmega328p::Peripherals::steal() }
-            .PORTC
-            .pinc()
-            .read()
-            .bits()
-            & MASK;
+        let pins = unsafe { &*PORTC::ptr() }.pinc().read().bits() & MASK;
         let prev = PREV.borrow(cs).replace(pins);
         let c = COUNTS.borrow(cs);
         let mut v = c.get();

@@ -75,8 +75,7 @@ fn main() -> ! {
 #[inline(always)]
 fn idle(last_poll: u32) {
     avr_device::interrupt::disable();
-    let busy =
-        avr_device::interrupt::free(|cs| !uart::RX.borrow(cs).borrow().is_empty()) || clock::millis() != last_poll;
+    let busy = uart::rx_pending() || clock::millis() != last_poll;
     if busy {
         unsafe { avr_device::interrupt::enable() };
     } else {

@@ -10,7 +10,10 @@
 //! - a command without `OK` within `REPLY_TIMEOUT_MS`: it is counted as failed
 //!   and the next command is sent anyway (so `ATDN` still leaves command mode).
 //! Either way the firmware then runs; the LED on D13 is lit only when every
-//! step was answered. Bytes received during set-up are discarded.
+//! step was answered. Bytes received during set-up are discarded, up to a
+//! quiet gap of `QUIET_MS` at its end (so a reply's trailing CR cannot be
+//! glued to the front of the first radio packet, which would make the
+//! receiver drop that packet).
 
 use crate::clock::millis;
 use crate::settings::{RADIO_CHANNEL, RADIO_GUARD, RADIO_KEY};
@@ -35,21 +38,45 @@ impl Setup {
     }
 }
 
-/// Wait until `OK` arrives or `timeout_ms` passes.
+/// Wait until `OK` arrives or `timeout_ms` passes. After `OK`, the rest of
+/// the reply line (up to its CR, at most `LINE_END_MS`) is read too, so that
+/// it does not end up in front of the first radio packet.
 fn await_ok(timeout_ms: u32) -> bool {
     let start = millis();
     let mut prev = 0u8;
-    let mut buf = [0u8; 8];
+    let mut buf = [0u8; 1];
     while millis().wrapping_sub(start) < timeout_ms {
-        let n = uart::read(&mut buf);
-        for &b in &buf[..n] {
-            if prev == b'O' && b == b'K' {
+        if uart::read(&mut buf) == 1 {
+            if prev == b'O' && buf[0] == b'K' {
+                let t = millis();
+                while millis().wrapping_sub(t) < LINE_END_MS {
+                    if uart::read(&mut buf) == 1 && (buf[0] == b'\r' || buf[0] == b'\n') {
+                        break;
+                    }
+                }
                 return true;
             }
-            prev = b;
+            prev = buf[0];
         }
     }
     false
+}
+
+/// How long to wait for the CR that ends an `OK` reply.
+pub const LINE_END_MS: u32 = 5;
+/// Quiet time required after the set-up before the firmware starts (any
+/// bytes still arriving from the radio's command mode are discarded).
+pub const QUIET_MS: u32 = 10;
+
+/// Discard input until `QUIET_MS` pass without a byte.
+fn drain_until_quiet() {
+    let mut buf = [0u8; 8];
+    let mut t = millis();
+    while millis().wrapping_sub(t) < QUIET_MS {
+        if uart::read(&mut buf) > 0 {
+            t = millis();
+        }
+    }
 }
 
 fn command(parts: &[&str]) -> bool {
@@ -88,6 +115,6 @@ pub fn setup() -> Setup {
         }
     }
     uart::flush();
-    uart::discard_input();
+    drain_until_quiet();
     result
 }
