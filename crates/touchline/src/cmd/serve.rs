@@ -1,10 +1,72 @@
+//! `touchline serve`: the web UI (live view / replay viewer, calibration
+//! page). Glue only: arguments -> `web::App` + a `web::FrameSource`.
+
+use std::io::Write;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Args;
 
 #[derive(Args)]
-pub struct ServeArgs {}
+pub struct ServeArgs {
+    /// Play a simulated match live in the browser (pause, step, speed).
+    #[arg(long = "match", conflicts_with = "replay")]
+    pub live_match: bool,
+    /// Seed of the simulated match.
+    #[arg(long, requires = "live_match")]
+    pub seed: Option<u64>,
+    /// Play back a replay file (from `touchline match --replay FILE`).
+    #[arg(long, value_name = "FILE")]
+    pub replay: Option<PathBuf>,
+    /// Calibration file: read at start, written by the calibration page's
+    /// "save" (atomically; the old file kept as FILE.bak).
+    #[arg(long, value_name = "FILE", default_value = "calibration.toml")]
+    pub calibration: PathBuf,
+    /// TCP port (0: any free port; the address is printed).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+    /// Address to listen on. The default serves this machine only.
+    #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
+    pub bind: IpAddr,
+    /// A camera frame (PNG, JPEG) to calibrate on; without --match or
+    /// --replay the live view shows it with vision's detections.
+    #[arg(long, value_name = "FILE")]
+    pub image: Option<PathBuf>,
+}
 
-pub fn run(_args: ServeArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this subcommand is not implemented yet")
+pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    let calibration = vision::Calibration::load_or_default(&args.calibration)?;
+    let app = web::App::new(args.calibration.clone(), calibration);
+    let image = match &args.image {
+        Some(path) => {
+            let frame = web::Frame::load(path)?;
+            app.set_calibration_frame(frame.clone(), format!("image {}", path.display()));
+            Some((frame, path.display().to_string()))
+        }
+        None => None,
+    };
+    if args.live_match {
+        // The match loop lives in `runner` (issue 6); it is not there yet.
+        // When it is, wrap it in a `web::FrameSource` here and `app.play` it.
+        let _ = args.seed;
+        anyhow::bail!(
+            "serve --match needs the match runner (crates/runner), which is not implemented yet; \
+             use --replay FILE or --image FILE"
+        );
+    } else if let Some(path) = &args.replay {
+        let replay = web::ReplaySource::open(path)?;
+        app.play(Box::new(replay));
+    } else if let Some((frame, name)) = image {
+        let cal = app.calibration_handle();
+        app.play(Box::new(web::StillImageSource::new(frame, name, cal)));
+    }
+    let addr = SocketAddr::new(args.bind, args.port);
+    app.serve(addr, |bound| {
+        println!("touchline: serving on http://{bound}/ (calibration page: http://{bound}/calibrate)");
+        let _ = std::io::stdout().flush();
+    })
+    .with_context(|| format!("serving on {addr}"))?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,390 @@
+//! The axum application: pages, assets, the websocket and the JSON API.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::{get, post, put};
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+use tokio::sync::broadcast::error::RecvError;
+use vision::{Calibration, HsvRange};
+
+use crate::calib::{CalibError, CalibrationSession};
+use crate::message::{Control, tagged};
+use crate::player::{self, Hub, Outgoing, Published};
+use crate::source::{Frame, FrameSource};
+
+#[derive(Debug, thiserror::Error)]
+pub enum WebError {
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        addr: SocketAddr,
+        source: std::io::Error,
+    },
+    #[error("server failed: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+#[derive(Clone)]
+struct AppState {
+    hub: Arc<Hub>,
+    calib: Arc<Mutex<CalibrationSession>>,
+}
+
+/// The web UI: build it, give it a frame and a source, serve it.
+pub struct App {
+    state: AppState,
+}
+
+impl App {
+    /// `calibration` is what `calibration_path` holds now (or the defaults);
+    /// the calibration page saves to `calibration_path`.
+    pub fn new(calibration_path: PathBuf, calibration: Calibration) -> Self {
+        App {
+            state: AppState {
+                hub: Arc::new(Hub::new()),
+                calib: Arc::new(Mutex::new(CalibrationSession::new(
+                    calibration_path,
+                    calibration,
+                ))),
+            },
+        }
+    }
+
+    /// The frame the calibration page works on.
+    pub fn set_calibration_frame(&self, frame: Frame, origin: String) {
+        if let Ok(mut c) = self.state.calib.lock() {
+            c.set_frame(frame, origin);
+        }
+    }
+
+    /// The calibration as edited on the page, live.
+    pub fn calibration_handle(&self) -> Arc<Mutex<Calibration>> {
+        self.state
+            .calib
+            .lock()
+            .map(|c| c.shared())
+            .unwrap_or_else(|_| Arc::new(Mutex::new(Calibration::default())))
+    }
+
+    /// Play `source` on the live view (starts the player thread).
+    pub fn play(&self, source: Box<dyn FrameSource>) {
+        let cal = self.calibration_handle();
+        player::spawn(source, self.state.hub.clone(), cal);
+    }
+
+    pub fn router(&self) -> Router {
+        Router::new()
+            .route("/", get(|| async { Html(assets::INDEX_HTML) }))
+            .route("/calibrate", get(|| async { Html(assets::CALIBRATE_HTML) }))
+            .route("/assets/{file}", get(asset))
+            .route("/ws", get(ws))
+            .route("/api/status", get(status))
+            .route("/api/tick", get(latest_tick))
+            .route("/api/control", post(control))
+            .route("/api/calibration", get(calibration))
+            .route("/api/calibration/frame.png", get(calibration_frame))
+            .route("/api/calibration/mask.png", get(mask))
+            .route("/api/calibration/detections", get(detections))
+            .route("/api/calibration/colours/{name}", put(set_colour))
+            .route("/api/calibration/click", post(click))
+            .route("/api/calibration/forget", post(forget))
+            .route("/api/calibration/corners", put(set_corners))
+            .route("/api/calibration/plate", put(set_plate))
+            .route("/api/calibration/save", post(save))
+            .route("/api/calibration/reload", post(reload))
+            .route("/api/calibration/use-live-frame", post(use_live_frame))
+            .with_state(self.state.clone())
+    }
+
+    /// Serve until Ctrl-C. `on_listening` gets the bound address (port 0
+    /// picks a free one).
+    pub fn serve(self, addr: SocketAddr, on_listening: impl FnOnce(SocketAddr)) -> Result<(), WebError> {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        rt.block_on(async move {
+            let listener = tokio::net::TcpListener::bind(addr)
+                .await
+                .map_err(|source| WebError::Bind { addr, source })?;
+            on_listening(listener.local_addr()?);
+            axum::serve(listener, self.router())
+                .with_graceful_shutdown(async {
+                    let _ = tokio::signal::ctrl_c().await;
+                })
+                .await?;
+            Ok(())
+        })
+    }
+}
+
+mod assets {
+    pub const INDEX_HTML: &str = include_str!("../assets/index.html");
+    pub const CALIBRATE_HTML: &str = include_str!("../assets/calibrate.html");
+    pub const FILES: &[(&str, &str, &str)] = &[
+        ("style.css", "text/css; charset=utf-8", include_str!("../assets/style.css")),
+        ("common.js", "text/javascript; charset=utf-8", include_str!("../assets/common.js")),
+        ("live.js", "text/javascript; charset=utf-8", include_str!("../assets/live.js")),
+        ("calibrate.js", "text/javascript; charset=utf-8", include_str!("../assets/calibrate.js")),
+    ];
+}
+
+async fn asset(Path(file): Path<String>) -> Response {
+    match assets::FILES.iter().find(|(name, _, _)| *name == file) {
+        Some((_, mime, body)) => ([(header::CONTENT_TYPE, *mime)], *body).into_response(),
+        None => ApiError::new(StatusCode::NOT_FOUND, format!("no asset {file:?}")).into_response(),
+    }
+}
+
+/// An error for the page: status code and `{"error": message}`.
+struct ApiError {
+    status: StatusCode,
+    message: String,
+}
+
+impl ApiError {
+    fn new(status: StatusCode, message: impl Into<String>) -> Self {
+        ApiError {
+            status,
+            message: message.into(),
+        }
+    }
+    fn bad(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::BAD_REQUEST, message)
+    }
+}
+
+impl From<CalibError> for ApiError {
+    fn from(e: CalibError) -> Self {
+        let status = match e {
+            CalibError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            CalibError::NoFrame(_) => StatusCode::CONFLICT,
+            CalibError::Save(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        };
+        ApiError::new(status, e.to_string())
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = serde_json::json!({ "error": self.message });
+        (self.status, axum::Json(body)).into_response()
+    }
+}
+
+fn parse_body<T: DeserializeOwned>(body: &Bytes) -> Result<T, ApiError> {
+    serde_json::from_slice(body).map_err(|e| ApiError::bad(format!("bad JSON body: {e}")))
+}
+
+fn session(st: &AppState) -> Result<std::sync::MutexGuard<'_, CalibrationSession>, ApiError> {
+    st.calib
+        .lock()
+        .map_err(|_| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "calibration lock poisoned"))
+}
+
+fn json(v: impl serde::Serialize) -> Response {
+    axum::Json(v).into_response()
+}
+
+async fn status(State(st): State<AppState>) -> Response {
+    json(st.hub.status())
+}
+
+async fn latest_tick(State(st): State<AppState>) -> Response {
+    match st.hub.latest() {
+        Some(p) => ([(header::CONTENT_TYPE, "application/json")], p.json.clone()).into_response(),
+        None => ApiError::new(StatusCode::NOT_FOUND, "no tick yet").into_response(),
+    }
+}
+
+async fn control(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
+    let text = std::str::from_utf8(&body).map_err(|_| ApiError::bad("body is not UTF-8"))?;
+    let c = Control::parse(text).map_err(ApiError::bad)?;
+    st.hub.control(c).map_err(|e| ApiError::new(StatusCode::CONFLICT, e))?;
+    Ok(json(serde_json::json!({ "ok": true })))
+}
+
+async fn calibration(State(st): State<AppState>) -> Result<Response, ApiError> {
+    Ok(json(session(&st)?.view()))
+}
+
+async fn calibration_frame(State(st): State<AppState>) -> Result<Response, ApiError> {
+    let s = session(&st)?;
+    let frame = s.frame().ok_or_else(|| {
+        ApiError::new(StatusCode::NOT_FOUND, "no calibration frame (start serve with --image FILE)")
+    })?;
+    let png = crate::imaging::encode_png(frame)
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e))?;
+    Ok(([(header::CONTENT_TYPE, "image/png"), (header::CACHE_CONTROL, "no-store")], png).into_response())
+}
+
+#[derive(Deserialize)]
+struct MaskQuery {
+    colour: Option<String>,
+}
+
+async fn mask(State(st): State<AppState>, Query(q): Query<MaskQuery>) -> Result<Response, ApiError> {
+    let name = q.colour.ok_or_else(|| ApiError::bad("missing ?colour=NAME"))?;
+    let colour = CalibrationSession::parse_colour(&name)?;
+    let (png, count) = session(&st)?.mask_png(colour)?;
+    let mut resp = ([(header::CONTENT_TYPE, "image/png"), (header::CACHE_CONTROL, "no-store")], png)
+        .into_response();
+    resp.headers_mut().insert("x-mask-pixels", HeaderValue::from(count as u64));
+    Ok(resp)
+}
+
+async fn detections(State(st): State<AppState>) -> Result<Response, ApiError> {
+    Ok(json(session(&st)?.detect()?))
+}
+
+async fn set_colour(
+    State(st): State<AppState>,
+    Path(name): Path<String>,
+    body: Bytes,
+) -> Result<Response, ApiError> {
+    let colour = CalibrationSession::parse_colour(&name)?;
+    let range: HsvRange = parse_body(&body)?;
+    let mut s = session(&st)?;
+    s.set_colour(colour, range)?;
+    Ok(json(s.view()))
+}
+
+#[derive(Deserialize)]
+struct ClickBody {
+    colour: String,
+    x: f64,
+    y: f64,
+}
+
+async fn click(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
+    let b: ClickBody = parse_body(&body)?;
+    let colour = CalibrationSession::parse_colour(&b.colour)?;
+    let mut s = session(&st)?;
+    let outcome = s.click(colour, b.x, b.y)?;
+    Ok(json(serde_json::json!({ "click": outcome, "calibration": s.view() })))
+}
+
+#[derive(Deserialize)]
+struct ForgetBody {
+    colour: String,
+}
+
+async fn forget(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
+    let b: ForgetBody = parse_body(&body)?;
+    let colour = CalibrationSession::parse_colour(&b.colour)?;
+    let mut s = session(&st)?;
+    s.forget_clicks(colour);
+    Ok(json(s.view()))
+}
+
+#[derive(Deserialize)]
+struct CornersBody {
+    corners_px: [[f64; 2]; 4],
+}
+
+async fn set_corners(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
+    let b: CornersBody = parse_body(&body)?;
+    let mut s = session(&st)?;
+    s.set_corners(b.corners_px)?;
+    Ok(json(s.view()))
+}
+
+#[derive(Deserialize)]
+struct PlateBody {
+    heading_offset_deg: f64,
+}
+
+async fn set_plate(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
+    let b: PlateBody = parse_body(&body)?;
+    let mut s = session(&st)?;
+    s.set_heading_offset(b.heading_offset_deg)?;
+    Ok(json(s.view()))
+}
+
+async fn save(State(st): State<AppState>) -> Result<Response, ApiError> {
+    let mut s = session(&st)?;
+    let out = s.save()?;
+    Ok(json(serde_json::json!({ "saved": out, "calibration": s.view() })))
+}
+
+async fn reload(State(st): State<AppState>) -> Result<Response, ApiError> {
+    let mut s = session(&st)?;
+    s.reload()?;
+    Ok(json(s.view()))
+}
+
+async fn use_live_frame(State(st): State<AppState>) -> Result<Response, ApiError> {
+    let frame = st.hub.latest_frame().ok_or_else(|| {
+        ApiError::new(StatusCode::CONFLICT, "the live source has not produced a frame image yet")
+    })?;
+    let origin = match st.hub.latest() {
+        Some(p) => format!("live frame {}", p.frame),
+        None => "live frame".into(),
+    };
+    let mut s = session(&st)?;
+    s.set_frame(frame, origin);
+    Ok(json(s.view()))
+}
+
+async fn ws(upgrade: WebSocketUpgrade, State(st): State<AppState>) -> Response {
+    upgrade.on_upgrade(move |socket| socket_loop(socket, st))
+}
+
+async fn send_published(socket: &mut WebSocket, p: &Published) -> Result<(), axum::Error> {
+    if let Some(img) = &p.image {
+        socket.send(Message::Binary(img.clone())).await?;
+    }
+    socket.send(Message::Text(p.json.clone().into())).await
+}
+
+async fn socket_loop(mut socket: WebSocket, st: AppState) {
+    let mut rx = st.hub.tx.subscribe();
+    let hello = tagged("status", &st.hub.status());
+    if socket.send(Message::Text(hello.into())).await.is_err() {
+        return;
+    }
+    if let Some(p) = st.hub.latest() {
+        if send_published(&mut socket, &p).await.is_err() {
+            return;
+        }
+    }
+    loop {
+        tokio::select! {
+            msg = rx.recv() => {
+                let sent = match msg {
+                    Ok(Outgoing::Tick(p)) => send_published(&mut socket, &p).await,
+                    Ok(Outgoing::Status(s)) => socket.send(Message::Text(s.into())).await,
+                    // A slow page skips frames rather than falling behind.
+                    Err(RecvError::Lagged(_)) => match st.hub.latest() {
+                        Some(p) => send_published(&mut socket, &p).await,
+                        None => Ok(()),
+                    },
+                    Err(RecvError::Closed) => break,
+                };
+                if sent.is_err() {
+                    break;
+                }
+            }
+            incoming = socket.recv() => match incoming {
+                Some(Ok(Message::Text(t))) => {
+                    if let Err(e) = Control::parse(t.as_str()).and_then(|c| st.hub.control(c)) {
+                        let m = serde_json::json!({ "type": "error", "message": e }).to_string();
+                        if socket.send(Message::Text(m.into())).await.is_err() {
+                            break;
+                        }
+                    }
+                }
+                Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+}

@@ -1,0 +1,373 @@
+//! Where ticks come from. The server does not know what a match is: it
+//! plays any [`FrameSource`]. The runner implements it for a live simulated
+//! match and for the real pitch; this module has the sources that need only
+//! vision: a still image ([`StillImageSource`]) and a replay file of
+//! [`TickInfo`] lines ([`ReplaySource`]).
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use vision::Calibration;
+
+use crate::message::TickInfo;
+use crate::vision_adapter;
+
+/// An 8-bit RGB frame, row-major, 3 bytes per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Arc<[u8]>,
+}
+
+impl Frame {
+    /// Checks that `rgb` holds exactly `width * height * 3` bytes.
+    pub fn new(width: u32, height: u32, rgb: impl Into<Arc<[u8]>>) -> Result<Self, SourceError> {
+        let rgb = rgb.into();
+        let expected = width as usize * height as usize * 3;
+        if width == 0 || height == 0 || rgb.len() != expected {
+            return Err(SourceError::Frame(format!(
+                "frame {width}x{height} needs {expected} RGB bytes, got {}",
+                rgb.len()
+            )));
+        }
+        Ok(Frame { width, height, rgb })
+    }
+
+    /// Decode an image file (PNG, JPEG).
+    pub fn load(path: &Path) -> Result<Self, SourceError> {
+        let img = image::open(path)
+            .map_err(|e| SourceError::Frame(format!("cannot read image {}: {e}", path.display())))?
+            .to_rgb8();
+        let (w, h) = img.dimensions();
+        Frame::new(w, h, img.into_raw())
+    }
+
+    /// RGB of pixel (x, y); `None` off the image.
+    pub fn pixel(&self, x: i64, y: i64) -> Option<[u8; 3]> {
+        if x < 0 || y < 0 || x >= self.width as i64 || y >= self.height as i64 {
+            return None;
+        }
+        let i = (y as usize * self.width as usize + x as usize) * 3;
+        Some([self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
+    }
+}
+
+/// One tick: what the page shows for one camera frame.
+#[derive(Clone, Debug)]
+pub struct Tick {
+    pub info: TickInfo,
+    /// The camera (or rendered) frame, if the source has one.
+    pub frame: Option<Frame>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    #[error("{0}")]
+    Frame(String),
+    #[error("{path}:{line}: {message}")]
+    Replay {
+        path: String,
+        line: usize,
+        message: String,
+    },
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("this source cannot {0}")]
+    Unsupported(&'static str),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// What the player may do with a source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Capabilities {
+    /// Ticks may be held back (pause, step, speed). A real camera cannot.
+    pub pausable: bool,
+    /// [`FrameSource::seek`] works (replays).
+    pub seekable: bool,
+    /// `next_tick` itself waits for the next frame (a camera): the player
+    /// must not add its own pacing.
+    pub self_paced: bool,
+}
+
+impl Default for Capabilities {
+    fn default() -> Self {
+        Capabilities {
+            pausable: true,
+            seekable: false,
+            self_paced: false,
+        }
+    }
+}
+
+/// A stream of ticks: a simulated match, a replay, a camera.
+///
+/// Rules: `next_tick` returns ticks in frame order, `Ok(None)` once the
+/// source has ended (and from then on); a source that is not
+/// [`Capabilities::self_paced`] returns as fast as it can and the player
+/// paces it by [`TickInfo::time_ms`]. It runs on the player's own thread,
+/// so it may block and may be slow.
+pub trait FrameSource: Send {
+    fn next_tick(&mut self) -> Result<Option<Tick>, SourceError>;
+
+    fn capabilities(&self) -> Capabilities {
+        Capabilities::default()
+    }
+
+    /// Move so that the next `next_tick` returns frame `frame` (clamped to
+    /// the last frame).
+    fn seek(&mut self, _frame: u64) -> Result<(), SourceError> {
+        Err(SourceError::Unsupported("seek"))
+    }
+
+    /// Number of frames, if known.
+    fn len(&self) -> Option<u64> {
+        None
+    }
+
+    /// `"match"`, `"replay"`, `"image"`, `"live"`.
+    fn kind(&self) -> &'static str;
+
+    /// File name or short description.
+    fn name(&self) -> String {
+        String::new()
+    }
+}
+
+/// One still image, served again and again (5 per second) with vision's
+/// detections under the calibration being edited: calibrate on the
+/// calibration page and watch the detections change in the live view.
+pub struct StillImageSource {
+    frame: Frame,
+    name: String,
+    calibration: Arc<Mutex<Calibration>>,
+    frame_no: u64,
+}
+
+impl StillImageSource {
+    pub const INTERVAL_MS: f64 = 200.0;
+
+    pub fn new(frame: Frame, name: String, calibration: Arc<Mutex<Calibration>>) -> Self {
+        StillImageSource {
+            frame,
+            name,
+            calibration,
+            frame_no: 0,
+        }
+    }
+}
+
+impl FrameSource for StillImageSource {
+    fn next_tick(&mut self) -> Result<Option<Tick>, SourceError> {
+        let cal = self
+            .calibration
+            .lock()
+            .map_err(|_| SourceError::Other("calibration lock poisoned".into()))?
+            .clone();
+        let started = Instant::now();
+        let detections = vision_adapter::detect(&self.frame, &cal).unwrap_or_default();
+        let vision_us = started.elapsed().as_secs_f64() * 1e6;
+        let mut info = TickInfo {
+            frame: self.frame_no,
+            time_ms: self.frame_no as f64 * Self::INTERVAL_MS,
+            width: self.frame.width,
+            height: self.frame.height,
+            pitch_size_mm: Some(cal.pitch.size_mm),
+            detections,
+            ..TickInfo::default()
+        };
+        info.stats.stages_us.insert("vision".into(), vision_us);
+        self.frame_no += 1;
+        Ok(Some(Tick {
+            info,
+            frame: Some(self.frame.clone()),
+        }))
+    }
+
+    fn kind(&self) -> &'static str {
+        "image"
+    }
+
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// A replay file: one [`TickInfo`] JSON object per line (blank lines and
+/// lines starting with `#` skipped). A line's optional `image` names a frame
+/// image relative to the file's directory.
+pub struct ReplaySource {
+    path: PathBuf,
+    ticks: Vec<TickInfo>,
+    next: usize,
+}
+
+impl ReplaySource {
+    /// Reads and checks the whole file; an error names the line.
+    pub fn open(path: &Path) -> Result<Self, SourceError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SourceError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Self, SourceError> {
+        let mut ticks: Vec<TickInfo> = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let err = |message: String| SourceError::Replay {
+                path: path.display().to_string(),
+                line: i + 1,
+                message,
+            };
+            let mut v: serde_json::Value =
+                serde_json::from_str(line).map_err(|e| err(format!("not JSON: {e}")))?;
+            if let Some(map) = v.as_object_mut() {
+                match map.remove("type") {
+                    None => {}
+                    Some(serde_json::Value::String(t)) if t == "tick" => {}
+                    Some(other) => return Err(err(format!("type {other} is not \"tick\""))),
+                }
+            }
+            let t: TickInfo =
+                serde_json::from_value(v).map_err(|e| err(format!("not a tick: {e}")))?;
+            if let Some(prev) = ticks.last() {
+                if t.time_ms < prev.time_ms {
+                    return Err(err(format!(
+                        "time_ms {} goes back from {}",
+                        t.time_ms, prev.time_ms
+                    )));
+                }
+            }
+            ticks.push(t);
+        }
+        if ticks.is_empty() {
+            return Err(SourceError::Replay {
+                path: path.display().to_string(),
+                line: 0,
+                message: "no ticks in the file".into(),
+            });
+        }
+        Ok(ReplaySource {
+            path: path.to_path_buf(),
+            ticks,
+            next: 0,
+        })
+    }
+}
+
+impl FrameSource for ReplaySource {
+    fn next_tick(&mut self) -> Result<Option<Tick>, SourceError> {
+        let Some(info) = self.ticks.get(self.next).cloned() else {
+            return Ok(None);
+        };
+        self.next += 1;
+        let frame = match &info.image {
+            Some(rel) => {
+                let dir = self.path.parent().unwrap_or(Path::new("."));
+                Some(Frame::load(&dir.join(rel))?)
+            }
+            None => None,
+        };
+        Ok(Some(Tick { info, frame }))
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            pausable: true,
+            seekable: true,
+            self_paced: false,
+        }
+    }
+
+    fn seek(&mut self, frame: u64) -> Result<(), SourceError> {
+        // Frame numbers need not start at 0 or be dense: find the first at or after.
+        self.next = self
+            .ticks
+            .iter()
+            .position(|t| t.frame >= frame)
+            .unwrap_or(self.ticks.len() - 1);
+        Ok(())
+    }
+
+    fn len(&self) -> Option<u64> {
+        Some(self.ticks.len() as u64)
+    }
+
+    fn kind(&self) -> &'static str {
+        "replay"
+    }
+
+    fn name(&self) -> String {
+        self.path.display().to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_checks_its_length_and_bounds() {
+        assert!(Frame::new(2, 2, vec![0u8; 11]).is_err());
+        assert!(Frame::new(0, 2, Vec::<u8>::new()).is_err());
+        let f = Frame::new(2, 1, vec![1, 2, 3, 4, 5, 6]).unwrap();
+        assert_eq!(f.pixel(1, 0), Some([4, 5, 6]));
+        assert_eq!(f.pixel(2, 0), None);
+        assert_eq!(f.pixel(-1, 0), None);
+    }
+
+    #[test]
+    fn replay_plays_in_order_seeks_and_ends() {
+        let text = "# comment\n{\"frame\":0,\"time_ms\":0}\n\n{\"type\":\"tick\",\"frame\":1,\"time_ms\":40,\"score\":{\"yellow\":1,\"blue\":0}}\n{\"frame\":2,\"time_ms\":80}\n";
+        let mut r = ReplaySource::parse(text, Path::new("r.jsonl")).unwrap();
+        assert_eq!(r.len(), Some(3));
+        assert_eq!(r.next_tick().unwrap().unwrap().info.frame, 0);
+        let t = r.next_tick().unwrap().unwrap();
+        assert_eq!(t.info.score.yellow, 1);
+        assert!(t.frame.is_none());
+        r.seek(0).unwrap();
+        assert_eq!(r.next_tick().unwrap().unwrap().info.frame, 0);
+        r.seek(99).unwrap();
+        assert_eq!(r.next_tick().unwrap().unwrap().info.frame, 2);
+        assert!(r.next_tick().unwrap().is_none());
+        assert!(r.next_tick().unwrap().is_none());
+    }
+
+    #[test]
+    fn replay_errors_name_the_line() {
+        let e = ReplaySource::parse("{\"frame\":0}\n{oops\n", Path::new("r.jsonl"))
+            .err()
+            .unwrap();
+        assert!(e.to_string().starts_with("r.jsonl:2:"), "{e}");
+        let e = ReplaySource::parse(
+            "{\"frame\":0,\"time_ms\":50}\n{\"frame\":1,\"time_ms\":10}\n",
+            Path::new("r.jsonl"),
+        )
+        .err()
+        .unwrap();
+        assert!(e.to_string().contains("goes back"), "{e}");
+        let e = ReplaySource::parse("{\"type\":\"status\"}\n", Path::new("r.jsonl"))
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("not \"tick\""), "{e}");
+        assert!(ReplaySource::parse("\n", Path::new("r.jsonl")).is_err());
+    }
+
+    #[test]
+    fn replay_with_missing_image_is_an_error_not_a_panic() {
+        let mut r =
+            ReplaySource::parse("{\"frame\":0,\"image\":\"nope.png\"}\n", Path::new("/nonexistent/r.jsonl"))
+                .unwrap();
+        assert!(r.next_tick().is_err());
+    }
+}
