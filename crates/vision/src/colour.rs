@@ -11,11 +11,7 @@ pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> [u16; 3] {
     let v = r.max(g).max(b);
     let min = r.min(g).min(b);
     let d = v - min;
-    let s = if v == 0 {
-        0
-    } else {
-        (255 * d + v / 2) / v
-    };
+    let s = if v == 0 { 0 } else { (255 * d + v / 2) / v };
     let h = if d == 0 {
         0.0
     } else if v == r {
@@ -132,7 +128,11 @@ mod tests {
         let lut = ColourLut::new(&cal);
         assert_eq!(lut.classify(250, 10, 10), colour_bit(ColourName::Red));
         assert_eq!(lut.classify(230, 220, 30), colour_bit(ColourName::Yellow));
-        assert_eq!(lut.classify(20, 60, 220), 0, "hue 114 is outside blue 80..110");
+        assert_eq!(
+            lut.classify(20, 60, 220),
+            0,
+            "hue 114 is outside blue 80..110"
+        );
         assert_eq!(lut.classify(20, 150, 220), colour_bit(ColourName::Blue));
         assert_eq!(lut.classify(40, 220, 40), colour_bit(ColourName::Green));
         assert_eq!(lut.classify(120, 120, 120), 0);

@@ -25,12 +25,18 @@ pub struct DetectorParams {
     /// Expected distance from the centre dot to a corner dot (about 55 mm,
     /// 11 px at 640 x 480). Markers are accepted from 0.4 to 1.9 times this.
     pub dot_distance_px: f64,
-    /// Team-colour (centre dot) blob area range. Default 8..=400.
+    /// Team-colour (centre dot) blob area range. Default 12..=400.
     pub centre_area: (f64, f64),
     /// Marker (pink/green dot) blob area range. Default 5..=300.
     pub marker_area: (f64, f64),
-    /// Ball blob area range. Default 6..=500.
+    /// Ball blob area range. Default 15..=500 (a 49 mm ball is about 10 px
+    /// across, 80 px of area; blurred or smeared frames make it larger).
     pub ball_area: (f64, f64),
+    /// Shortest bounding-box side of a ball, px. Default 5 (red fringes of
+    /// walls and lines are 1 to 4 px thin).
+    pub ball_min_side_px: f64,
+    /// Robots below this confidence are not reported. Default 0.15.
+    pub min_confidence: f64,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
     /// Frame area classified beyond the pitch outline, mm (so that dots of
@@ -45,9 +51,11 @@ impl Default for DetectorParams {
             smoothing: Smoothing::Binomial3x3,
             window_px: 40.0,
             dot_distance_px: 11.0,
-            centre_area: (8.0, 400.0),
+            centre_area: (12.0, 400.0),
             marker_area: (5.0, 300.0),
-            ball_area: (6.0, 500.0),
+            ball_area: (15.0, 500.0),
+            ball_min_side_px: 5.0,
+            min_confidence: 0.15,
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
         }
@@ -341,7 +349,7 @@ impl Detector {
         let mut robots: Vec<RobotDetection> = Vec::new();
         let mut used_dots: Vec<[f64; 2]> = Vec::new();
         let mut accepted_centres: Vec<[f64; 2]> = Vec::new();
-        for cand in &cands {
+        for cand in cands.iter().filter(|c| c.confidence >= p.min_confidence) {
             if robots
                 .iter()
                 .any(|r| r.team == cand.team && r.role == cand.role)
@@ -381,10 +389,18 @@ impl Detector {
         let ball = col(ColourName::Red)
             .iter()
             .filter(|b| sized(b, p.ball_area))
-            .filter(|b| b.width().max(b.height()) as f64 <= 2.5 * b.width().min(b.height()) as f64)
+            .filter(|b| {
+                let (lo, hi) = (
+                    b.width().min(b.height()) as f64,
+                    b.width().max(b.height()) as f64,
+                );
+                lo >= p.ball_min_side_px * s && hi <= 2.0 * lo && b.fill() >= 0.45
+            })
             .filter(|b| {
                 let bc = centroid(b);
-                !cands.iter().any(|c| dist(centroid(&c.centre), bc) < plate_r)
+                !cands
+                    .iter()
+                    .any(|c| dist(centroid(&c.centre), bc) < plate_r)
                     && !accepted_centres.iter().any(|&a| dist(a, bc) < plate_r)
             })
             .find(|b| fg.on_pitch(centroid(b)))
@@ -492,7 +508,11 @@ fn identify(
         .map(centroid)
         .chain(odd_dot.iter().map(centroid))
         .collect();
-    let dev = all.iter().map(|d| (dist(*d, cc) / dd - 1.0).abs()).sum::<f64>() / all.len() as f64;
+    let dev = all
+        .iter()
+        .map(|d| (dist(*d, cc) / dd - 1.0).abs())
+        .sum::<f64>()
+        / all.len() as f64;
     conf *= (-(dev / 0.35).powi(2)).exp().max(0.2);
     // role dots at about 90, 180, 270 degrees from the odd dot
     let a_odd = screen_angle_deg(cc, odd_px);

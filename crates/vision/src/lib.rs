@@ -3,6 +3,7 @@
 
 pub mod calibration;
 pub mod camera;
+pub mod click;
 pub mod colour;
 pub mod detect;
 pub mod frame;

@@ -127,11 +127,9 @@ impl Segmenter {
                     let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
                     if smoothing == Smoothing::Vertical {
                         for i in a..b {
-                            self.row_rgb[i] = ((up[i] as u16
-                                + 2 * cur[i] as u16
-                                + down[i] as u16
-                                + 2)
-                                >> 2) as u8;
+                            self.row_rgb[i] =
+                                ((up[i] as u16 + 2 * cur[i] as u16 + down[i] as u16 + 2) >> 2)
+                                    as u8;
                         }
                     } else {
                         for i in a..b {
@@ -352,7 +350,10 @@ mod tests {
         assert_eq!(b[0].colour, ColourName::Yellow);
         assert_eq!(b[0].area, 81);
         assert!((b[0].cx - 20.0).abs() < 1e-9 && (b[0].cy - 30.0).abs() < 1e-9);
-        assert_eq!((b[0].x_min, b[0].x_max, b[0].y_min, b[0].y_max), (15, 25, 25, 35));
+        assert_eq!(
+            (b[0].x_min, b[0].x_max, b[0].y_min, b[0].y_max),
+            (15, 25, 25, 35)
+        );
         assert!(sg.blobs[0].is_empty());
         // smoothing keeps the centroid of a symmetric blob
         let sg = seg(&rgb, w, h, Smoothing::Binomial3x3);
@@ -382,7 +383,9 @@ mod tests {
         let (w, h) = (32, 8);
         let rgb = image(w, h, |_, _| YELLOW);
         let lut = ColourLut::new(&Calibration::default());
-        let rows: Vec<(u16, u16)> = (0..h).map(|y| if y < 4 { (4, 10) } else { (0, 0) }).collect();
+        let rows: Vec<(u16, u16)> = (0..h)
+            .map(|y| if y < 4 { (4, 10) } else { (0, 0) })
+            .collect();
         let mut sg = Segmenter::new();
         sg.segment(&rgb, w, h, &rows, &lut, Smoothing::Binomial3x3, 1);
         assert_eq!(sg.blobs[1].len(), 1);

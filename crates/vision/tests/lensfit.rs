@@ -1,0 +1,346 @@
+//! Camera calibration: chessboard detection and the lens fit, on synthetic
+//! renders through a known camera and on the real 2016 chessboard frames.
+
+use std::path::{Path, PathBuf};
+
+use vision::CameraModel;
+use vision::lensfit::{
+    self, FitOptions, GreyImage, PatternSize, Pose, board_points, calibrate, find_chessboard,
+    project,
+};
+
+const PATTERN: PatternSize = PatternSize::BOARD_9X6;
+
+fn shared() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
+}
+
+fn chessboard_files() -> Vec<PathBuf> {
+    let dir = shared().join("data/chessboards");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// The 2016 camera of REFERENCE.md.
+fn camera_2016() -> CameraModel {
+    CameraModel {
+        fx: 430.49,
+        fy: 441.06,
+        cx: 335.19,
+        cy: 242.62,
+        k1: -0.1566,
+        k2: 0.0474,
+        p1: 0.0040,
+        p2: -0.0006,
+        k3: -0.0087,
+    }
+}
+
+fn rot(axis: [f64; 3], deg: f64) -> [f64; 3] {
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    let a = deg.to_radians();
+    [axis[0] / n * a, axis[1] / n * a, axis[2] / n * a]
+}
+
+/// Render a 9 x 6-square board (square = 1 unit, corner (i, j) of the
+/// pattern at (i, j); white margin of half a square) seen through `cam` at
+/// `pose`, on a mid-grey background, 2 x 2 supersampled. The ray of each
+/// raw pixel comes from undistorting it, so the image is exactly what the
+/// model predicts.
+fn render(cam: &CameraModel, pose: &Pose, w: usize, h: usize) -> GreyImage {
+    let r = rodrigues(pose.rvec);
+    let t = pose.tvec;
+    let mut data = vec![0.0f32; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = 0.0;
+            for (sx, sy) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
+                let ideal = cam.undistort_px([x as f64 + sx, y as f64 + sy]);
+                let d = [
+                    (ideal[0] - cam.cx) / cam.fx,
+                    (ideal[1] - cam.cy) / cam.fy,
+                    1.0,
+                ];
+                // board plane: n . X = n . t, n = third column of R
+                let nrm = [r[0][2], r[1][2], r[2][2]];
+                let denom = nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2];
+                let dist = nrm[0] * t[0] + nrm[1] * t[1] + nrm[2] * t[2];
+                let mut v = 120.0;
+                if denom.abs() > 1e-9 {
+                    let s = dist / denom;
+                    if s > 0.0 {
+                        let pc = [d[0] * s - t[0], d[1] * s - t[1], d[2] * s - t[2]];
+                        // board coordinates: R^T (P - t)
+                        let bx = r[0][0] * pc[0] + r[1][0] * pc[1] + r[2][0] * pc[2];
+                        let by = r[0][1] * pc[0] + r[1][1] * pc[1] + r[2][1] * pc[2];
+                        if (-1.5..8.5).contains(&bx) && (-1.5..5.5).contains(&by) {
+                            v = 235.0;
+                            if (-1.0..8.0).contains(&bx) && (-1.0..5.0).contains(&by) {
+                                let parity = (bx.floor() as i64 + by.floor() as i64).rem_euclid(2);
+                                if parity == 0 {
+                                    v = 25.0;
+                                }
+                            }
+                        }
+                    }
+                }
+                acc += v;
+            }
+            data[y * w + x] = (acc / 4.0) as f32;
+        }
+    }
+    // deterministic "noise" so the image is not perfectly clean
+    let mut seed: u32 = 12345;
+    for v in &mut data {
+        seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+        let n = ((seed >> 16) & 0xff) as f32 / 255.0 - 0.5;
+        *v = (*v + 6.0 * n).clamp(0.0, 255.0).round();
+    }
+    GreyImage {
+        width: w,
+        height: h,
+        data,
+    }
+}
+
+fn rodrigues(w: [f64; 3]) -> [[f64; 3]; 3] {
+    let th = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    if th < 1e-12 {
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    }
+    let k = [w[0] / th, w[1] / th, w[2] / th];
+    let (s, c) = th.sin_cos();
+    let v = 1.0 - c;
+    [
+        [
+            c + k[0] * k[0] * v,
+            k[0] * k[1] * v - k[2] * s,
+            k[0] * k[2] * v + k[1] * s,
+        ],
+        [
+            k[1] * k[0] * v + k[2] * s,
+            c + k[1] * k[1] * v,
+            k[1] * k[2] * v - k[0] * s,
+        ],
+        [
+            k[2] * k[0] * v - k[1] * s,
+            k[2] * k[1] * v + k[0] * s,
+            c + k[2] * k[2] * v,
+        ],
+    ]
+}
+
+/// Synthetic views: boards about 25 to 30 units away (squares of about 15
+/// to 20 px), tilted up to 35 degrees, spread over the image.
+fn synthetic_poses() -> Vec<Pose> {
+    let z = 26.0;
+    let specs: [([f64; 3], f64, [f64; 2]); 10] = [
+        ([1.0, 0.0, 0.0], 30.0, [-12.0, -8.0]),
+        ([0.0, 1.0, 0.0], 30.0, [4.0, -8.0]),
+        ([1.0, 1.0, 0.0], -35.0, [-12.0, 4.0]),
+        ([1.0, -1.0, 0.2], 30.0, [4.0, 4.0]),
+        ([0.0, 0.0, 1.0], 20.0, [-4.0, -3.0]),
+        ([1.0, 0.3, 0.0], -25.0, [-18.0, -3.0]),
+        ([0.2, 1.0, 0.0], -30.0, [10.0, -2.0]),
+        ([1.0, 0.0, 0.5], 35.0, [-5.0, -12.0]),
+        ([0.5, 1.0, 0.0], 25.0, [-6.0, 8.0]),
+        ([1.0, 1.0, 1.0], 20.0, [9.0, 7.0]),
+    ];
+    specs
+        .iter()
+        .map(|&(axis, deg, [tx, ty])| Pose {
+            rvec: rot(axis, deg),
+            tvec: [tx, ty, z],
+        })
+        .collect()
+}
+
+#[test]
+fn synthetic_board_is_detected_in_order_and_sub_pixel() {
+    let cam = camera_2016();
+    let object = board_points(PATTERN, 1.0);
+    for (k, pose) in synthetic_poses().iter().enumerate().take(4) {
+        let img = render(&cam, pose, 640, 480);
+        let found = find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"));
+        assert_eq!(found.len(), 40);
+        let mut worst = 0.0f64;
+        for (p, o) in found.iter().zip(&object) {
+            let truth = project(&cam, pose, *o).unwrap();
+            worst = worst.max((p[0] - truth[0]).hypot(p[1] - truth[1]));
+        }
+        assert!(worst < 0.25, "view {k}: worst corner error {worst:.3} px");
+    }
+}
+
+#[test]
+fn synthetic_fit_recovers_the_camera() {
+    let cam = camera_2016();
+    let object = board_points(PATTERN, 1.0);
+    let poses = synthetic_poses();
+    let views: Vec<Vec<[f64; 2]>> = poses
+        .iter()
+        .enumerate()
+        .map(|(k, pose)| {
+            let img = render(&cam, pose, 640, 480);
+            find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"))
+        })
+        .collect();
+    let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
+    let c = fit.camera;
+    eprintln!("synthetic fit: {c:?} rms {:.4}", fit.rms);
+    assert!(fit.rms < 0.15, "rms {}", fit.rms);
+    assert!((c.fx - cam.fx).abs() < 0.01 * cam.fx, "fx {}", c.fx);
+    assert!((c.fy - cam.fy).abs() < 0.01 * cam.fy, "fy {}", c.fy);
+    assert!((c.cx - cam.cx).abs() < 3.0, "cx {}", c.cx);
+    assert!((c.cy - cam.cy).abs() < 3.0, "cy {}", c.cy);
+    assert!((c.k1 - cam.k1).abs() < 0.02, "k1 {}", c.k1);
+    // the distortion as a whole: raw pixel positions over the image agree
+    let mut worst = 0.0f64;
+    for y in (0..480).step_by(40) {
+        for x in (0..640).step_by(40) {
+            let a = cam.undistort_px([x as f64, y as f64]);
+            let b = c.undistort_px([x as f64, y as f64]);
+            worst = worst.max((a[0] - b[0]).hypot(a[1] - b[1]));
+        }
+    }
+    assert!(worst < 1.5, "undistortion differs by up to {worst:.2} px");
+}
+
+#[test]
+fn fit_on_exact_points_is_exact() {
+    // no detection in the loop: the fit alone must reach the true model
+    let cam = camera_2016();
+    let object = board_points(PATTERN, 1.0);
+    let views: Vec<Vec<[f64; 2]>> = synthetic_poses()
+        .iter()
+        .map(|p| {
+            object
+                .iter()
+                .map(|o| project(&cam, p, *o).unwrap())
+                .collect()
+        })
+        .collect();
+    let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
+    let c = fit.camera;
+    assert!(fit.rms < 1e-6, "rms {}", fit.rms);
+    for (a, b) in [
+        (c.fx, cam.fx),
+        (c.fy, cam.fy),
+        (c.cx, cam.cx),
+        (c.cy, cam.cy),
+        (c.k1, cam.k1),
+        (c.k2, cam.k2),
+        (c.p1, cam.p1),
+        (c.p2, cam.p2),
+        (c.k3, cam.k3),
+    ] {
+        assert!((a - b).abs() < 1e-4 * b.abs().max(1.0), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn blank_and_partial_images_report_no_board() {
+    let blank = GreyImage {
+        width: 640,
+        height: 480,
+        data: vec![128.0; 640 * 480],
+    };
+    let e = find_chessboard(&blank, PATTERN).unwrap_err();
+    assert!(e.to_string().contains("no chessboard"), "{e}");
+    // a board whose far half leaves the image
+    let cam = camera_2016();
+    let pose = Pose {
+        rvec: [0.0, 0.0, 0.0],
+        tvec: [-22.0, -3.0, 26.0],
+    };
+    let img = render(&cam, &pose, 640, 480);
+    assert!(find_chessboard(&img, PATTERN).is_err());
+}
+
+#[test]
+fn too_few_views_is_an_error() {
+    let object = board_points(PATTERN, 1.0);
+    let e = calibrate(
+        &object,
+        &[object.clone(), object.clone()],
+        640,
+        480,
+        &FitOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("at least 3"), "{e}");
+}
+
+#[test]
+fn real_frames_detect_and_fit() {
+    let files = chessboard_files();
+    assert!(files.len() >= 40, "{} chessboard images", files.len());
+    let t = std::time::Instant::now();
+    let cal = lensfit::calibrate_images(&files, PATTERN, &FitOptions::default()).unwrap();
+    let found = cal.used.len();
+    for im in &cal.images {
+        if let Err(e) = &im.corners {
+            eprintln!("skipped {}: {e}", im.path.display());
+        }
+    }
+    let c = cal.fit.camera;
+    eprintln!(
+        "real frames: {found}/{} boards, rms {:.4} px, {:?}, {:.2?}",
+        files.len(),
+        cal.fit.rms,
+        c,
+        t.elapsed()
+    );
+    for (k, r) in cal.used.iter().zip(&cal.fit.per_view_rms) {
+        eprintln!("  {} {r:.3}", cal.images[*k].path.display());
+    }
+    assert!(
+        found >= files.len() - 2,
+        "boards found in only {found} of {}",
+        files.len()
+    );
+    assert!(cal.fit.rms < 0.5, "rms {}", cal.fit.rms);
+    assert!(cal.fit.per_view_rms.iter().all(|&r| r < 1.0));
+}
+
+#[test]
+#[ignore]
+fn tmp_profile_focal() {
+    let files = chessboard_files();
+    let cal = lensfit::calibrate_images(&files, PATTERN, &FitOptions::default()).unwrap();
+    eprintln!(
+        "found {} free fit {:?} rms {}",
+        cal.used.len(),
+        cal.fit.camera,
+        cal.fit.rms
+    );
+    let views: Vec<Vec<[f64; 2]>> = cal
+        .images
+        .iter()
+        .filter_map(|i| i.corners.clone().ok())
+        .collect();
+    let object = board_points(PATTERN, 1.0);
+    for f in [100.0, 200.0, 300.0, 430.0, 600.0, 900.0, 1500.0] {
+        let mut o = FitOptions::default();
+        o.initial = Some(CameraModel {
+            fx: f,
+            fy: f * 1.0246,
+            cx: 320.0,
+            cy: 240.0,
+            k1: 0.0,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+        });
+        o.fixed[0] = true;
+        o.fixed[1] = true;
+        let fit = calibrate(&object, &views, 640, 480, &o).unwrap();
+        eprintln!("f {f}: rms {:.5} {:?}", fit.rms, fit.camera);
+    }
+}
