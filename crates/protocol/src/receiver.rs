@@ -16,6 +16,10 @@ impl AddressFilter {
     pub const fn computer() -> Self {
         AddressFilter(DeviceId::COMPUTER.bit() | DeviceId::DEBUG.bit() | DeviceId::ERROR.bit())
     }
+    /// Nothing (a device without a valid id).
+    pub const fn none() -> Self {
+        AddressFilter(0)
+    }
     /// Every target (a sniffer).
     pub const fn any() -> Self {
         AddressFilter(0x1f)
