@@ -380,6 +380,51 @@ static double first_change(avr_cycle_count_t from, pred_t pred, int *index)
         }
     return -1;
 }
+/* Like first_change, but pred() must also hold for every change in the
+ * following `min_ms` (ignores states seen mid-update of several registers). */
+static double first_stable(avr_cycle_count_t from, pred_t pred, int *index, double min_ms)
+{
+    for (int i = 0; i < n_changes; i++) {
+        if (changes[i].cycle < from || !pred(&changes[i].p))
+            continue;
+        int ok = 1;
+        for (int j = i + 1; j < n_changes && changes[j].cycle < changes[i].cycle + MS(min_ms); j++)
+            if (!pred(&changes[j].p))
+                ok = 0;
+        if (ok) {
+            if (index)
+                *index = i;
+            return (changes[i].cycle - from) / (double)MS(1);
+        }
+    }
+    return -1;
+}
+
+/* The grabber/kicker phases after `from`: each entry one state that lasted
+ * at least 5 ms, as 'C' (close, full power), 'c' (close, reduced power),
+ * 'O' (open), 'K' (kick), '-' (all off). */
+static void phases(avr_cycle_count_t from, char *out, int max, double *len_ms)
+{
+    int n = 0;
+    for (int i = 0; i < n_changes && n < max - 1; i++) {
+        if (changes[i].cycle < from)
+            continue;
+        avr_cycle_count_t end = i + 1 < n_changes ? changes[i + 1].cycle : avr->cycle;
+        double len = (end - changes[i].cycle) / (double)MS(1);
+        if (len < 5)
+            continue;
+        const pins_t *p = &changes[i].p;
+        char c = p->kick ? 'K' : p->grab > 0 ? 'O' : p->grab < 0 ? (p->grab_pwm == 255 ? 'C' : 'c') : '-';
+        if (n > 0 && out[n - 1] == c) {
+            len_ms[n - 1] += len;
+            continue;
+        }
+        len_ms[n] = len;
+        out[n++] = c;
+    }
+    out[n] = 0;
+}
+
 static int p_motors_fwd(const pins_t *p) { return p->left > 0 && p->right > 0; }
 static int p_motors_stopped(const pins_t *p) { return p->left == 0 && p->right == 0; }
 static int p_motors_any(const pins_t *p) { return p->left != 0 || p->right != 0; }
@@ -455,7 +500,7 @@ static void test_move_kick(void)
     double off = -1;
     if (on >= 0) {
         printf("      PWM at start: left %d right %d\n", changes[i_on].p.left, changes[i_on].p.right);
-        double d = first_change(changes[i_on].cycle, p_motors_stopped, &i_off);
+        double d = first_stable(changes[i_on].cycle, p_motors_stopped, &i_off, 1.0);
         off = d >= 0 ? on + d : -1;
     }
     double mm_l = wheel_ticks[0] * UM_PER_TICK / 1000.0, mm_r = wheel_ticks[1] * UM_PER_TICK / 1000.0;
@@ -477,7 +522,17 @@ static void test_move_kick(void)
         check(pulses == 1, "exactly one kick pulse (%d)", pulses);
     }
     double g = first_change(t0, p_grab_any, NULL);
-    check(g >= 0 && off >= 0 && g >= off, "grabber motor used around the kick (first at %.1f ms)", g);
+    check(g >= 0 && off >= 0 && g >= off, "grabber motor used after the move (first at %.1f ms)", g);
+    if (off >= 0) {
+        char ph[32];
+        double len[32];
+        phases(t0 + MS(off), ph, sizeof ph, len);
+        /* REFERENCE.md: force-close the grabbers, open them partly, kick, open fully. */
+        check(strcmp(ph, "COKO-") == 0, "kick sequence close, open, kick, open, off: %s", ph);
+        for (int i = 0; ph[i]; i++)
+            if (ph[i] != '-')
+                printf("      phase %c %.1f ms\n", ph[i], len[i]);
+    }
     check(!cur.kick && cur.left == 0 && cur.right == 0 && cur.grab == 0, "everything off at the end");
     printf("      timeline, ms after the packet's first byte (motor-only changes thinned to every 25th):\n");
     int motor_rows = 0;
@@ -491,6 +546,39 @@ static void test_move_kick(void)
             continue;
         printf("      %8.1f  L %4d R %4d%s  kick %d  grab %2d (pwm %3d)\n", (changes[i].cycle - t0) / (double)MS(1),
                a->left, a->right, a->lbrake ? " brake" : "", a->kick, a->grab, a->grab_pwm);
+    }
+}
+
+static int p_spin_cw(const pins_t *p) { return p->left > 0 && p->right < 0; }
+
+static void test_spin_close(void)
+{
+    printf("\n# spin 900 (15 degrees clockwise), then close grabbers\n");
+    boot_ready(1, 400);
+    uint8_t prog[] = {0x03, 0x84, 0x03, 0x07}; /* spin 900; close */
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    int mark = tx_n;
+    avr_cycle_count_t t0 = avr->cycle;
+    send_str(pkt);
+    run_ms(3000);
+    check(tx_find(mark, ack) == mark, "acked (%.*s)", (int)strlen(pkt) - 2, pkt);
+    int i_on;
+    double on = first_change(t0, p_spin_cw, &i_on);
+    check(on >= 0, "left wheel forward, right wheel backward at %.1f ms", on);
+    double off = on >= 0 ? first_stable(changes[i_on].cycle, p_motors_stopped, NULL, 1.0) : -1;
+    check(off >= 0, "spin ended %.1f ms later", off);
+    /* 15 degrees about the centre, wheel base 155 mm: 77.5 * pi / 12 = 20.3 mm per wheel */
+    double mm_l = wheel_ticks[0] * UM_PER_TICK / 1000.0, mm_r = wheel_ticks[1] * UM_PER_TICK / 1000.0;
+    check(fabs(mm_l - 20.3) < 5 && fabs(mm_r + 20.3) < 5, "wheels travelled %.1f / %.1f mm (expected +-20.3 +- 5)",
+          mm_l, mm_r);
+    if (off >= 0) {
+        char ph[32];
+        double len[32];
+        phases(changes[i_on].cycle + MS(off), ph, sizeof ph, len);
+        /* REFERENCE.md: slow close, (slow) open, fast close, slow close. */
+        check(strcmp(ph, "cOCc-") == 0, "close sequence close slowly, open, close fast, close slowly, off: %s", ph);
     }
 }
 
@@ -599,7 +687,7 @@ static void test_replace(void)
     send_str(pkt);
     run_ms(100);
     check(tx_find(mark, ack) == mark, "empty program acked (%.*s)", (int)strlen(pkt) - 2, pkt);
-    double stop = first_change(t1, p_motors_stopped, NULL);
+    double stop = first_stable(t1, p_motors_stopped, NULL, 1.0);
     check(stop >= 0 && stop < 5, "motors stopped %.2f ms after the empty program started", stop);
     double mm = wheel_ticks[0] * UM_PER_TICK / 1000.0;
     check(mm > 100 && mm < 500, "travelled %.0f mm of 2000 before the stop", mm);
@@ -624,6 +712,7 @@ int main(int argc, char **argv)
     test_move_kick();
     test_not_for_us();
     test_replace();
+    test_spin_close();
     test_cycles();
     if (crashed)
         check(0, "simulated CPU stopped or crashed");

@@ -73,14 +73,17 @@ pub fn set_led(on: bool) {
 /// interrupts off (`interrupt::free`), so handlers that read PINC cannot
 /// interleave.
 pub struct Board {
-    _private: (),
+    /// Direction bits (IN1, IN2) now on the pins, per wheel.
+    dir: [(bool, bool); 2],
 }
 
 impl Board {
     /// # Safety
     /// Call once, after `init`.
     pub unsafe fn new() -> Self {
-        Board { _private: () }
+        Board {
+            dir: [(false, false); 2],
+        }
     }
 
     fn dp(&self) -> Peripherals {
@@ -88,8 +91,7 @@ impl Board {
         unsafe { Peripherals::steal() }
     }
 
-    /// Direction bits for one wheel: `Some(true)` forward, `Some(false)`
-    /// backward, `None` both low (coast); `brake` both high.
+    /// Direction bits of the left wheel (see the module documentation).
     fn left_dir(&self, in1: bool, in2: bool) {
         let dp = self.dp();
         avr_device::interrupt::free(|_| {
@@ -110,6 +112,7 @@ impl Board {
         });
     }
 
+    /// Direction bits of the right wheel.
     fn right_dir(&self, in1: bool, in2: bool) {
         let dp = self.dp();
         avr_device::interrupt::free(|_| {
@@ -145,19 +148,29 @@ impl Hardware for Board {
         let (l1, l2, lp) = Self::wheel(left);
         let (r1, r2, rp) = Self::wheel(right);
         let dp = self.dp();
-        // PWM off first so a direction change never drives the old way at speed.
-        dp.TC1.ocr1a().write(|w| unsafe { w.bits(0) });
-        dp.TC1.ocr1b().write(|w| unsafe { w.bits(0) });
-        self.left_dir(l1, l2);
-        self.right_dir(r1, r2);
+        // On a direction change the PWM goes to 0 first, so the bridge never
+        // drives the old way at the new speed; otherwise only the duty changes.
+        if self.dir[0] != (l1, l2) {
+            dp.TC1.ocr1a().write(|w| unsafe { w.bits(0) });
+            self.left_dir(l1, l2);
+            self.dir[0] = (l1, l2);
+        }
+        if self.dir[1] != (r1, r2) {
+            dp.TC1.ocr1b().write(|w| unsafe { w.bits(0) });
+            self.right_dir(r1, r2);
+            self.dir[1] = (r1, r2);
+        }
         dp.TC1.ocr1a().write(|w| unsafe { w.bits(lp as u16) });
         dp.TC1.ocr1b().write(|w| unsafe { w.bits(rp as u16) });
     }
 
     fn brake(&mut self) {
         let dp = self.dp();
+        dp.TC1.ocr1a().write(|w| unsafe { w.bits(0) });
+        dp.TC1.ocr1b().write(|w| unsafe { w.bits(0) });
         self.left_dir(true, true);
         self.right_dir(true, true);
+        self.dir = [(true, true); 2];
         dp.TC1.ocr1a().write(|w| unsafe { w.bits(255) });
         dp.TC1.ocr1b().write(|w| unsafe { w.bits(255) });
     }
