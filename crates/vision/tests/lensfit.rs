@@ -342,5 +342,10 @@ fn tmp_profile_focal() {
         o.fixed[1] = true;
         let fit = calibrate(&object, &views, 640, 480, &o).unwrap();
         eprintln!("f {f}: rms {:.5} {:?}", fit.rms, fit.camera);
+        o.fixed[0] = false;
+        o.fixed[1] = false;
+        let t = std::time::Instant::now();
+        let fit = calibrate(&object, &views, 640, 480, &o).unwrap();
+        eprintln!("f {f} free: rms {:.5} {:?} it {} {:?}", fit.rms, fit.camera, fit.iterations, t.elapsed());
     }
 }

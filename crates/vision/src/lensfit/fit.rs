@@ -422,11 +422,11 @@ fn refine_from(
         .map_or([0.0; 5], |c| [c.k1, c.k2, c.p1, c.p2, c.k3]);
     let mut g = [k[0], k[1], k[2], k[3], d[0], d[1], d[2], d[3], d[4]];
     let mut poses = poses;
-    // stage 1: pinhole only
-    let mut fixed1 = options.fixed;
-    for f in &mut fixed1[4..] {
-        *f = true;
-    }
+    // stage 1: the poses alone, under the initial camera (freeing the
+    // focal length without the distortion drives it towards zero on
+    // near-parallel views: weak perspective then fits the curved corner
+    // rows better)
+    let fixed1 = [true; N_INTRINSICS];
     let mut it = lm(
         object,
         views,
