@@ -48,7 +48,7 @@ rustc +nightly --print target-list | grep -qx avr-none ||
 echo "avr: $(rustc +nightly -V); $(avr-gcc --version | head -1)"
 
 # 3. Build the ELF (release profile: opt-level s, lto, panic abort).
-(cd "$crate" && timeout 900 cargo +nightly build --release --locked) || fail "cargo +nightly build --release"
+(cd "$crate" && timeout 900 cargo +nightly build --release) || fail "cargo +nightly build --release"
 elf="$crate/target/avr-none/release/firmware-avr.elf"
 [ -f "$elf" ] || fail "no ELF at $elf"
 avr-size -C --mcu=atmega328p "$elf" || avr-size "$elf"
