@@ -1,7 +1,7 @@
 //! The calibration page's state: the calibration being edited, the frame it
 //! is edited on, and saving it (atomically, old file kept as `.bak`).
 
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -9,7 +9,7 @@ use serde::Serialize;
 use vision::{Calibration, ColourName, Geometry, HsvRange};
 
 use crate::source::Frame;
-use crate::vision_adapter::{self, ClickOutcome};
+use crate::vision_adapter::{self, ClickOutcome, ClickRecord, DetectorCache};
 
 /// A request the page got wrong; the message says what.
 #[derive(Debug, thiserror::Error)]
@@ -30,8 +30,10 @@ pub struct CalibrationSession {
     /// What is in the file (or the defaults when there is none yet).
     saved: Calibration,
     frame: Option<(Frame, String)>,
-    /// Colours clicked since the last save or reload: another click widens.
-    clicked: BTreeSet<ColourName>,
+    /// Clicks per colour since the last save or reload: another click
+    /// widens the range (vision refits to all of them).
+    clicks: BTreeMap<ColourName, Vec<ClickRecord>>,
+    detector: DetectorCache,
 }
 
 /// What the page gets from `GET /api/calibration`.
@@ -71,7 +73,8 @@ impl CalibrationSession {
             working: Arc::new(Mutex::new(calibration.clone())),
             saved: calibration,
             frame: None,
-            clicked: BTreeSet::new(),
+            clicks: BTreeMap::new(),
+            detector: DetectorCache::default(),
         }
     }
 
@@ -118,7 +121,7 @@ impl CalibrationSession {
                 height: f.height,
                 origin: o.clone(),
             }),
-            clicked: self.clicked.iter().copied().collect(),
+            clicked: self.clicks.keys().copied().collect(),
             built_in_hue: ColourName::ALL
                 .iter()
                 .map(|&c| (c, vision_adapter::built_in_hue(c)))
@@ -147,20 +150,26 @@ impl CalibrationSession {
     /// A click on the frame at raw pixel (x, y) calibrates `colour`.
     pub fn click(&mut self, colour: ColourName, x: f64, y: f64) -> Result<ClickOutcome, CalibError> {
         let frame = self.need_frame()?;
+        let (px, py) = vision_adapter::click_pixel(frame, x, y).map_err(CalibError::BadRequest)?;
+        let mut records = self.clicks.get(&colour).cloned().unwrap_or_default();
+        records.push(ClickRecord {
+            frame: frame.clone(),
+            x: px,
+            y: py,
+        });
+        let outcome =
+            vision_adapter::fit_colour(colour, &records).map_err(CalibError::BadRequest)?;
         let mut cal = self.working();
-        let previous = self.clicked.contains(&colour).then(|| cal.colour(colour));
-        let outcome = vision_adapter::click_calibrate(frame, colour, x, y, previous)
-            .map_err(CalibError::BadRequest)?;
         cal.colours.insert(colour, outcome.range);
         cal.validate().map_err(CalibError::BadRequest)?;
         self.set_working(cal);
-        self.clicked.insert(colour);
+        self.clicks.insert(colour, records);
         Ok(outcome)
     }
 
     /// Forget earlier clicks on `colour`: the next click starts afresh.
     pub fn forget_clicks(&mut self, colour: ColourName) {
-        self.clicked.remove(&colour);
+        self.clicks.remove(&colour);
     }
 
     /// The pitch floor's corners in raw pixels, TL TR BR BL.
@@ -213,15 +222,17 @@ impl CalibrationSession {
     /// The colour's mask on the frame, as a grey PNG, and its pixel count.
     pub fn mask_png(&self, colour: ColourName) -> Result<(Vec<u8>, usize), CalibError> {
         let frame = self.need_frame()?;
-        let (mask, count) = vision_adapter::mask(frame, &self.working().colour(colour));
+        let (mask, count) =
+            vision_adapter::mask(frame, &self.working(), colour).map_err(CalibError::Save)?;
         let png = crate::imaging::encode_grey_png(frame.width, frame.height, &mask)
             .map_err(CalibError::Save)?;
         Ok((png, count))
     }
 
-    pub fn detect(&self) -> Result<vision::Detections, CalibError> {
-        let frame = self.need_frame()?;
-        vision_adapter::detect(frame, &self.working()).map_err(CalibError::NoFrame)
+    pub fn detect(&mut self) -> Result<vision::Detections, CalibError> {
+        let cal = self.working();
+        let frame = self.need_frame()?.clone();
+        self.detector.detect(&frame, &cal).map_err(CalibError::NoFrame)
     }
 
     /// Throw the edits away: back to the file (or the defaults).
@@ -229,7 +240,7 @@ impl CalibrationSession {
         let cal = Calibration::load_or_default(&self.path).map_err(|e| CalibError::Save(e.to_string()))?;
         self.saved = cal.clone();
         self.set_working(cal);
-        self.clicked.clear();
+        self.clicks.clear();
         Ok(())
     }
 
@@ -246,7 +257,7 @@ impl CalibrationSession {
             CalibError::Save(format!("cannot write {}: {e}", self.path.display()))
         })?;
         self.saved = check;
-        self.clicked.clear();
+        self.clicks.clear();
         Ok(SaveOutcome {
             path: self.path.display().to_string(),
             backup: existed.then(|| format!("{}.bak", self.path.display())),

@@ -242,7 +242,8 @@ async fn mask(State(st): State<AppState>, Query(q): Query<MaskQuery>) -> Result<
 }
 
 async fn detections(State(st): State<AppState>) -> Result<Response, ApiError> {
-    Ok(json(session(&st)?.detect()?))
+    let mut s = session(&st)?;
+    Ok(json(s.detect()?))
 }
 
 async fn set_colour(

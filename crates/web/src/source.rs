@@ -11,7 +11,7 @@ use std::time::Instant;
 use vision::Calibration;
 
 use crate::message::TickInfo;
-use crate::vision_adapter;
+use crate::vision_adapter::DetectorCache;
 
 /// An 8-bit RGB frame, row-major, 3 bytes per pixel.
 #[derive(Clone, Debug, PartialEq)]
@@ -147,6 +147,7 @@ pub struct StillImageSource {
     name: String,
     calibration: Arc<Mutex<Calibration>>,
     frame_no: u64,
+    detector: DetectorCache,
 }
 
 impl StillImageSource {
@@ -158,6 +159,7 @@ impl StillImageSource {
             name,
             calibration,
             frame_no: 0,
+            detector: DetectorCache::default(),
         }
     }
 }
@@ -170,7 +172,10 @@ impl FrameSource for StillImageSource {
             .map_err(|_| SourceError::Other("calibration lock poisoned".into()))?
             .clone();
         let started = Instant::now();
-        let detections = vision_adapter::detect(&self.frame, &cal).unwrap_or_default();
+        let (detections, events) = match self.detector.detect(&self.frame, &cal) {
+            Ok(d) => (d, Vec::new()),
+            Err(e) => (vision::Detections::default(), vec![format!("vision: {e}")]),
+        };
         let vision_us = started.elapsed().as_secs_f64() * 1e6;
         let mut info = TickInfo {
             frame: self.frame_no,
@@ -179,6 +184,7 @@ impl FrameSource for StillImageSource {
             height: self.frame.height,
             pitch_size_mm: Some(cal.pitch.size_mm),
             detections,
+            events,
             ..TickInfo::default()
         };
         info.stats.stages_us.insert("vision".into(), vision_us);

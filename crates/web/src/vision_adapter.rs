@@ -1,174 +1,169 @@
-//! ADAPTER to the vision crate: the only place the web UI calls vision's
-//! pixel functions (colour classification, click calibration, detection).
-//!
-//! INTERIM: when this was written, `vision` had only its contract types
-//! (`Calibration`, `HsvRange`, `ColourName`, `Geometry`), not yet the
-//! detector or the click-calibration routine (issue 3, in progress). The
-//! functions below code against that contract. Each says what it stands in
-//! for; when vision's public function lands, the body here becomes a call
-//! to it and the pages do not change.
+//! The one place the web UI calls vision's pixel functions: colour
+//! classification (the mask), click calibration and detection. Everything
+//! here is a thin call into `vision`, so the page shows exactly what the
+//! detector sees: the same lookup table, the same smoothing, the same
+//! click rules (`vision::click`).
 
-use vision::{Calibration, ColourName, Detections, HsvRange};
+use std::sync::Arc;
+
+use vision::click::{Click, fit_clicks};
+use vision::colour::{ColourLut, colour_bit};
+use vision::segment::Segmenter;
+use vision::{Calibration, ColourName, Detections, Detector, DetectorParams, HsvRange, RgbFrame};
 
 use crate::source::Frame;
 
-/// RGB -> HSV on OpenCV's 8-bit scale (H 0..180, S and V 0..255), the scale
-/// of the calibration file.
-pub fn rgb_to_hsv([r, g, b]: [u8; 3]) -> [u16; 3] {
-    let (r, g, b) = (r as i32, g as i32, b as i32);
-    let v = r.max(g).max(b);
-    let min = r.min(g).min(b);
-    let delta = v - min;
-    let s = if v == 0 { 0 } else { (255 * delta + v / 2) / v };
-    let h = if delta == 0 {
-        0.0
-    } else if v == r {
-        60.0 * (g - b) as f64 / delta as f64
-    } else if v == g {
-        120.0 + 60.0 * (b - r) as f64 / delta as f64
-    } else {
-        240.0 + 60.0 * (r - g) as f64 / delta as f64
-    };
-    let h = if h < 0.0 { h + 360.0 } else { h };
-    let h = ((h / 2.0).round() as u16) % 180;
-    [h, s as u16, v as u16]
+fn rgb_frame(frame: &Frame) -> Result<RgbFrame<'_>, String> {
+    RgbFrame::new_checked(frame.width as usize, frame.height as usize, &frame.rgb)
+        .map_err(|e| e.to_string())
 }
 
-/// The colour's mask over the whole frame: 255 where the pixel is inside
-/// `range`, else 0; and the number of pixels inside.
-///
-/// Stands in for vision's classifier (its lookup table). Uses
-/// [`HsvRange::contains`], the contract's definition of "inside".
-pub fn mask(frame: &Frame, range: &HsvRange) -> (Vec<u8>, usize) {
-    let mut out = Vec::with_capacity(frame.width as usize * frame.height as usize);
+/// The colour's mask over the whole frame as vision classifies it (its
+/// lookup table after its default smoothing): 255 inside, 0 outside; and the
+/// number of pixels inside.
+pub fn mask(frame: &Frame, cal: &Calibration, colour: ColourName) -> Result<(Vec<u8>, usize), String> {
+    let f = rgb_frame(frame)?;
+    let (w, h) = (f.width(), f.height());
+    let lut = ColourLut::new(cal);
+    let mut seg = Segmenter::new();
+    let rows = vec![(0u16, w as u16); h];
+    seg.segment(f.data(), w, h, &rows, &lut, DetectorParams::default().smoothing, u32::MAX);
+    let bit = colour_bit(colour);
+    let mut out = vec![0u8; w * h];
     let mut count = 0;
-    for px in frame.rgb.chunks_exact(3) {
-        let [h, s, v] = rgb_to_hsv([px[0], px[1], px[2]]);
-        if range.contains(h, s, v) {
-            out.push(255);
-            count += 1;
-        } else {
-            out.push(0);
+    for run in seg.runs() {
+        if run.mask & bit != 0 {
+            let row = run.y as usize * w;
+            out[row + run.x0 as usize..row + run.x1 as usize].fill(255);
+            count += (run.x1 - run.x0) as usize;
         }
     }
-    (out, count)
+    Ok((out, count))
 }
 
-/// Hard-coded hue window per colour for click calibration (spec 2.2), on
-/// the calibration file's scale: `hi` above 180 wraps (red).
+/// Built-in hue window per colour for clicks (vision's).
 pub fn built_in_hue(colour: ColourName) -> (u16, u16) {
-    match colour {
-        ColourName::Red => (165, 195),
-        ColourName::Yellow => (15, 40),
-        ColourName::Blue => (80, 130),
-        ColourName::Green => (35, 85),
-        ColourName::Pink => (135, 176),
-    }
+    vision::click::click_hue_range(colour)
 }
 
-/// What one click did.
+/// What a click did.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ClickOutcome {
     pub colour: ColourName,
+    /// The colour's new thresholds, from all its clicks so far.
     pub range: HsvRange,
-    /// Pixels of the 3 x 3 square inside the colour's hue window.
-    pub used: usize,
-    /// Pixels discarded (wrong hue, or too grey to have a hue).
-    pub discarded: usize,
+    /// Clicks on this colour the range is fitted to.
+    pub clicks: usize,
+    /// Pixels (of their 3 x 3 squares) inside the colour's hue window.
+    pub pixels: usize,
 }
 
-/// Pixels greyer than this have no trustworthy hue.
-const MIN_SATURATION: u16 = 40;
-const MIN_VALUE: u16 = 40;
-/// How far the new range reaches beyond the clicked pixels.
-const HUE_MARGIN: u16 = 4;
-const SV_MARGIN: u16 = 30;
+/// A click kept for refitting: the frame it was made on and the pixel.
+#[derive(Clone, Debug)]
+pub struct ClickRecord {
+    pub frame: Frame,
+    pub x: i64,
+    pub y: i64,
+}
 
-/// The semi-automatic calibration of spec 2.2 for one click at raw pixel
-/// (x, y): the 3 x 3 pixels around it, those inside the colour's built-in hue
-/// window kept, the colour's range set from them (S and V maximum 255, as in
-/// 2016). With `previous` (an earlier click on the same colour this session)
-/// the result is widened to include it.
-///
-/// Stands in for vision's click-calibration function (issue 3).
-pub fn click_calibrate(
-    frame: &Frame,
-    colour: ColourName,
-    x: f64,
-    y: f64,
-    previous: Option<HsvRange>,
-) -> Result<ClickOutcome, String> {
+/// Turn the page's click position into a pixel; an error says why not.
+pub fn click_pixel(frame: &Frame, x: f64, y: f64) -> Result<(i64, i64), String> {
     if !(x.is_finite() && y.is_finite()) {
         return Err(format!("click ({x}, {y}) is not a pixel position"));
     }
-    let (cx, cy) = (x.round() as i64, y.round() as i64);
-    if frame.pixel(cx, cy).is_none() {
+    let (cx, cy) = (x.round(), y.round());
+    if cx < 0.0 || cy < 0.0 || cx >= frame.width as f64 || cy >= frame.height as f64 {
         return Err(format!(
             "click ({x:.1}, {y:.1}) is off the {}x{} image",
             frame.width, frame.height
         ));
     }
-    let (lo, hi) = built_in_hue(colour);
-    let wraps = hi >= 180;
-    let mut kept: Vec<[u16; 3]> = Vec::new();
-    let mut seen: Vec<[u16; 3]> = Vec::new();
-    for dy in -1..=1 {
-        for dx in -1..=1 {
-            let Some(rgb) = frame.pixel(cx + dx, cy + dy) else {
-                continue;
-            };
-            let [h, s, v] = rgb_to_hsv(rgb);
-            seen.push([h, s, v]);
-            let h = if wraps && h < 90 { h + 180 } else { h };
-            if (lo..=hi).contains(&h) && s >= MIN_SATURATION && v >= MIN_VALUE {
-                kept.push([h, s, v]);
-            }
+    Ok((cx as i64, cy as i64))
+}
+
+/// Fit `colour` to all of its clicks (spec 2.2, vision's rules: several
+/// clicks widen the range). Clicks made on different frames are fitted per
+/// frame and the ranges joined.
+pub fn fit_colour(colour: ColourName, clicks: &[ClickRecord]) -> Result<ClickOutcome, String> {
+    let mut groups: Vec<(&Frame, Vec<Click>)> = Vec::new();
+    for c in clicks {
+        let click = Click { colour, x: c.x, y: c.y };
+        match groups.iter_mut().find(|(f, _)| Arc::ptr_eq(&f.rgb, &c.frame.rgb)) {
+            Some((_, v)) => v.push(click),
+            None => groups.push((&c.frame, vec![click])),
         }
     }
-    if kept.is_empty() {
-        let centre = rgb_to_hsv(frame.pixel(cx, cy).unwrap_or_default());
-        return Err(format!(
-            "no pixel around ({cx}, {cy}) looks {}: its built-in hue window is H {lo}..{hi} \
-             (S, V at least {MIN_SATURATION}), the clicked pixel is HSV {centre:?}",
-            colour.name()
-        ));
+    let (lo, _) = built_in_hue(colour);
+    let mut joined: Option<HsvRange> = None;
+    let mut pixels = 0;
+    for (frame, group) in &groups {
+        let fits = fit_clicks(&rgb_frame(frame)?, group).map_err(|e| e.to_string())?;
+        let fit = fits
+            .get(&colour)
+            .ok_or_else(|| format!("vision fitted no {} range", colour.name()))?;
+        pixels += fit.pixels;
+        joined = Some(match joined {
+            None => fit.range,
+            Some(prev) => join(prev, fit.range, lo),
+        });
     }
-    let h_min = kept.iter().map(|p| p[0]).min().unwrap_or(lo);
-    let h_max = kept.iter().map(|p| p[0]).max().unwrap_or(hi);
-    let s_min = kept.iter().map(|p| p[1]).min().unwrap_or(0);
-    let v_min = kept.iter().map(|p| p[2]).min().unwrap_or(0);
-    let mut range = HsvRange {
-        min: [
-            h_min.saturating_sub(HUE_MARGIN).max(lo),
-            s_min.saturating_sub(SV_MARGIN),
-            v_min.saturating_sub(SV_MARGIN),
-        ],
-        max: [(h_max + HUE_MARGIN).min(hi), 255, 255],
-    };
-    if let Some(p) = previous {
-        // Bring the earlier range onto the same (unwrapped) hue scale.
-        let unwrap = |h: u16| if wraps && h < 90 { h + 180 } else { h };
-        range.min[0] = range.min[0].min(unwrap(p.min[0]));
-        range.max[0] = range.max[0].max(unwrap(p.max[0]));
-        range.min[1] = range.min[1].min(p.min[1]);
-        range.min[2] = range.min[2].min(p.min[2]);
-        range.max[1] = range.max[1].max(p.max[1]);
-        range.max[2] = range.max[2].max(p.max[2]);
-    }
+    let range = joined.ok_or_else(|| format!("no clicks on {}", colour.name()))?;
     Ok(ClickOutcome {
         colour,
         range,
-        used: kept.len(),
-        discarded: seen.len() - kept.len(),
+        clicks: clicks.len(),
+        pixels,
     })
 }
 
-/// Robots and ball in `frame` under `cal`.
-///
-/// Stands in for vision's detector (issue 3): until it lands this says so,
-/// and the pages show the message instead of detections.
-pub fn detect(_frame: &Frame, _cal: &Calibration) -> Result<Detections, String> {
-    Err("the vision detector has not landed yet (issue 3): no detections".into())
+/// The smallest range holding both, hues compared on the scale unwrapped
+/// from the colour's built-in window start `lo` (red and pink straddle 180).
+fn join(a: HsvRange, b: HsvRange, lo: u16) -> HsvRange {
+    let unwrap = |r: HsvRange| {
+        let (mut h0, mut h1) = (r.min[0], r.max[0]);
+        if h1 < h0 {
+            h1 += 180;
+        }
+        if h0 < lo && h0 + 180 >= lo {
+            h0 += 180;
+            h1 += 180;
+        }
+        (h0, h1)
+    };
+    let (a0, a1) = unwrap(a);
+    let (b0, b1) = unwrap(b);
+    let (mut h0, mut h1) = (a0.min(b0), a1.max(b1));
+    if h0 >= 180 {
+        h0 -= 180;
+        h1 -= 180;
+    }
+    HsvRange {
+        min: [h0, a.min[1].min(b.min[1]), a.min[2].min(b.min[2])],
+        max: [h1.min(360), a.max[1].max(b.max[1]), a.max[2].max(b.max[2])],
+    }
+}
+
+/// Vision's detector, rebuilt only when the calibration changes.
+#[derive(Default)]
+pub struct DetectorCache {
+    detector: Option<Detector>,
+}
+
+impl DetectorCache {
+    pub fn detect(&mut self, frame: &Frame, cal: &Calibration) -> Result<Detections, String> {
+        let det = match &mut self.detector {
+            Some(d) => {
+                if d.calibration() != cal {
+                    d.set_calibration(cal).map_err(|e| e.to_string())?;
+                }
+                d
+            }
+            None => self
+                .detector
+                .insert(Detector::new(cal).map_err(|e| e.to_string())?),
+        };
+        det.detect(rgb_frame(frame)?).map_err(|e| e.to_string())
+    }
 }
 
 #[cfg(test)]
@@ -179,68 +174,74 @@ mod tests {
         Frame::new(w, h, rgb.repeat((w * h) as usize)).unwrap()
     }
 
-    #[test]
-    fn hsv_matches_opencv_for_primaries_and_greys() {
-        assert_eq!(rgb_to_hsv([255, 0, 0]), [0, 255, 255]);
-        assert_eq!(rgb_to_hsv([0, 255, 0]), [60, 255, 255]);
-        assert_eq!(rgb_to_hsv([0, 0, 255]), [120, 255, 255]);
-        assert_eq!(rgb_to_hsv([255, 255, 0]), [30, 255, 255]);
-        assert_eq!(rgb_to_hsv([128, 128, 128]), [0, 0, 128]);
-        assert_eq!(rgb_to_hsv([0, 0, 0]), [0, 0, 0]);
-        // A pinkish red just below 360 degrees lands near 180, not at 180.
-        assert_eq!(rgb_to_hsv([255, 0, 10]), [179, 255, 255]);
+    fn rec(frame: &Frame, x: i64, y: i64) -> ClickRecord {
+        ClickRecord { frame: frame.clone(), x, y }
     }
 
     #[test]
     fn mask_counts_pixels_inside_the_range() {
-        let mut rgb = [200u8, 200, 40].repeat(4);
-        rgb[0..3].copy_from_slice(&[90, 90, 90]);
-        let f = Frame::new(2, 2, rgb).unwrap();
-        let yellow = Calibration::default_colour(ColourName::Yellow);
-        let (m, n) = mask(&f, &yellow);
-        assert_eq!(n, 3);
-        assert_eq!(m, vec![0, 255, 255, 255]);
+        let f = solid(6, 4, [230, 210, 30]);
+        let cal = Calibration::default();
+        let (m, n) = mask(&f, &cal, ColourName::Yellow).unwrap();
+        assert_eq!(n, 24);
+        assert!(m.iter().all(|&v| v == 255));
+        let (_, n) = mask(&f, &cal, ColourName::Blue).unwrap();
+        assert_eq!(n, 0);
     }
 
     #[test]
-    fn click_on_red_sets_a_wrapping_red_range() {
+    fn click_on_red_sets_a_range_holding_it() {
         let f = solid(5, 5, [220, 20, 30]);
-        let out = click_calibrate(&f, ColourName::Red, 2.0, 2.0, None).unwrap();
-        assert_eq!(out.used, 9);
-        let [h, s, v] = rgb_to_hsv([220, 20, 30]);
-        assert!(out.range.contains(h, s, v));
-        assert_eq!(out.range.max[1], 255);
-        assert!(out.range.max[0] > 180, "{:?}", out.range);
+        let out = fit_colour(ColourName::Red, &[rec(&f, 2, 2)]).unwrap();
+        assert_eq!((out.clicks, out.pixels), (1, 9));
+        let [h, s, v] = vision::colour::rgb_to_hsv(220, 20, 30);
+        assert!(out.range.contains(h, s, v), "{:?}", out.range);
         assert!(!out.range.contains(30, 200, 200));
-    }
-
-    #[test]
-    fn click_at_the_edge_uses_the_pixels_that_exist() {
-        let f = solid(4, 4, [220, 210, 30]);
-        let out = click_calibrate(&f, ColourName::Yellow, 0.0, 0.0, None).unwrap();
-        assert_eq!(out.used + out.discarded, 4);
     }
 
     #[test]
     fn wrong_colour_and_off_image_clicks_are_errors() {
         let f = solid(4, 4, [30, 30, 220]);
-        let e = click_calibrate(&f, ColourName::Yellow, 1.0, 1.0, None).unwrap_err();
-        assert!(e.contains("looks yellow"), "{e}");
-        let e = click_calibrate(&f, ColourName::Blue, 4.0, 1.0, None).unwrap_err();
-        assert!(e.contains("off the 4x4 image"), "{e}");
-        assert!(click_calibrate(&f, ColourName::Blue, f64::NAN, 1.0, None).is_err());
+        let e = fit_colour(ColourName::Yellow, &[rec(&f, 1, 1)]).unwrap_err();
+        assert!(e.contains("not on yellow"), "{e}");
+        assert!(click_pixel(&f, 4.0, 1.0).unwrap_err().contains("off the 4x4 image"));
+        assert!(click_pixel(&f, -0.6, 1.0).is_err());
+        assert!(click_pixel(&f, f64::NAN, 1.0).is_err());
+        assert_eq!(click_pixel(&f, 3.4, 0.2), Ok((3, 0)));
     }
 
     #[test]
-    fn second_click_widens_the_range() {
+    fn clicks_on_two_frames_widen_the_range() {
         let dark = solid(3, 3, [20, 40, 120]);
         let bright = solid(3, 3, [60, 120, 250]);
-        let a = click_calibrate(&bright, ColourName::Blue, 1.0, 1.0, None).unwrap();
-        let [h, s, v] = rgb_to_hsv([20, 40, 120]);
+        let a = fit_colour(ColourName::Blue, &[rec(&bright, 1, 1)]).unwrap();
+        let [h, s, v] = vision::colour::rgb_to_hsv(20, 40, 120);
         assert!(!a.range.contains(h, s, v), "{:?}", a.range);
-        let b = click_calibrate(&dark, ColourName::Blue, 1.0, 1.0, Some(a.range)).unwrap();
+        let b = fit_colour(ColourName::Blue, &[rec(&bright, 1, 1), rec(&dark, 1, 1)]).unwrap();
         assert!(b.range.contains(h, s, v));
-        let [h, s, v] = rgb_to_hsv([60, 120, 250]);
+        let [h, s, v] = vision::colour::rgb_to_hsv(60, 120, 250);
         assert!(b.range.contains(h, s, v));
+    }
+
+    #[test]
+    fn join_keeps_wrapping_hues_together() {
+        let r = |h0, h1| HsvRange { min: [h0, 100, 100], max: [h1, 255, 255] };
+        // red: 170..178 joined with 2..8 (past 180) is 170..188
+        let j = join(r(170, 178), r(2, 8), 165);
+        assert_eq!((j.min[0], j.max[0]), (170, 188));
+        let j = join(r(20, 25), r(28, 33), 15);
+        assert_eq!((j.min[0], j.max[0]), (20, 33));
+    }
+
+    #[test]
+    fn detector_runs_on_a_frame_and_follows_the_calibration() {
+        let f = solid(64, 48, [90, 90, 90]);
+        let mut d = DetectorCache::default();
+        let cal = Calibration::default();
+        let det = d.detect(&f, &cal).unwrap();
+        assert!(det.robots.is_empty() && det.ball.is_none());
+        let mut cal2 = cal.clone();
+        cal2.plate.heading_offset_deg = 38.0;
+        assert!(d.detect(&f, &cal2).is_ok());
     }
 }
