@@ -15,7 +15,13 @@ fn setup() -> Physics {
     for (i, (mm, h)) in starts.into_iter().enumerate() {
         let r = p.add_robot(Pose2d { mm, heading: h });
         let m = [200 - 20 * i as i16, 160 + 25 * i as i16];
-        p.set_actuators(r, Actuators { motors: m, ..Default::default() });
+        p.set_actuators(
+            r,
+            Actuators {
+                motors: m,
+                ..Default::default()
+            },
+        );
     }
     p.place_ball([1500.0, 1100.0], [900.0, 400.0]);
     p

@@ -24,10 +24,18 @@ const MM: f32 = 0.001;
 /// Physics parameters. Every field documents its default and effect.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhysicsParams {
-    /// Physics time step, seconds. Default `0.005` (200 Hz). Smaller is more
-    /// accurate and slower; the firmware is polled once per step, so keep it
-    /// at or below 0.01 (the firmware's poll contract).
+    /// Rigid-body time step, seconds. Default `0.01` (100 Hz): the ball
+    /// (3 m/s at most) moves at most 30 mm a step, less than the walls'
+    /// thickness. Smaller is more accurate and slower. At most 0.05.
     pub dt: f32,
+    /// Control sub-steps per rigid-body step. Default `5`: the wheels,
+    /// encoders, grabbers, kicker and the firmware run every 2 ms, so
+    /// odometry and the firmware's stop decisions are fine-grained while
+    /// rapier runs at 100 Hz.
+    pub control_substeps: u32,
+    /// rapier solver iterations per step. Default `1` (enough for a few
+    /// bodies without stacks; more is stiffer and slower).
+    pub solver_iterations: usize,
     /// Ball radius, mm. Default `24.5` (49 mm ball).
     pub ball_radius_mm: f32,
     /// Ball mass, kg. Default `0.046`.
@@ -56,7 +64,9 @@ pub struct PhysicsParams {
 impl Default for PhysicsParams {
     fn default() -> Self {
         PhysicsParams {
-            dt: 0.005,
+            dt: 0.01,
+            control_substeps: 5,
+            solver_iterations: 1,
             ball_radius_mm: 24.5,
             ball_mass_kg: 0.046,
             ball_rolling_decel: 0.35,
@@ -84,10 +94,19 @@ impl PhysicsParams {
                 return Err(format!("physics.{name} = {v} must be a positive number"));
             }
         }
-        if self.dt > 0.01 {
+        if self.dt > 0.05 {
+            return Err(format!("physics.dt = {} s must be at most 0.05", self.dt));
+        }
+        if self.control_substeps == 0 || self.dt / self.control_substeps as f32 > 0.01 {
             return Err(format!(
-                "physics.dt = {} s: the firmware must be polled at least every 10 ms",
-                self.dt
+                "physics.control_substeps = {}: the firmware must be polled at least every 10 ms (dt {} s)",
+                self.control_substeps, self.dt
+            ));
+        }
+        if !(1..=16).contains(&self.solver_iterations) {
+            return Err(format!(
+                "physics.solver_iterations = {} must be 1..=16",
+                self.solver_iterations
             ));
         }
         let nonneg = [
@@ -273,6 +292,9 @@ struct RobotBody {
     holding: bool,
     kicker_on_s: f32,
     kicks: u32,
+    /// Ball speed of a kick decided in a control sub-step, applied at the
+    /// next body step.
+    pending_kick: Option<f32>,
 }
 
 /// Where the ball sits when held, robot frame, metres.
@@ -304,6 +326,7 @@ impl Physics {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = params.dt;
+        world.integration_parameters.num_solver_iterations = params.solver_iterations;
         add_walls(&mut world, &params);
         let r = params.ball_radius_mm * MM;
         let ball_body = RigidBodyBuilder::dynamic()
@@ -312,7 +335,7 @@ impl Physics {
                 pitch::CENTRE_MM[1] as f32 * MM,
             ))
             .lock_rotations()
-            .ccd_enabled(true)
+            .ccd_enabled(false)
             .build();
         let ball_collider = ColliderBuilder::ball(r)
             .mass(params.ball_mass_kg)
@@ -362,24 +385,24 @@ impl Physics {
             .build();
         let chassis_half_len = (half + front_face(p)) / 2.0;
         let chassis_centre = front_face(p) - chassis_half_len;
-        let chassis = ColliderBuilder::cuboid(chassis_half_len, half)
-            .translation(Vector::new(chassis_centre, 0.0))
+        // chassis plus the grabber arms either side of the mouth, one compound
+        let arm_half_len = (half - front_face(p)) / 2.0;
+        let mut parts = vec![(
+            Pose::translation(chassis_centre, 0.0),
+            SharedShape::cuboid(chassis_half_len, half),
+        )];
+        for side in [-1.0f32, 1.0] {
+            parts.push((
+                Pose::translation(front_face(p) + arm_half_len, side * (half - 0.01)),
+                SharedShape::cuboid(arm_half_len, 0.01),
+            ));
+        }
+        let chassis = ColliderBuilder::compound(parts)
             .density(0.0)
             .restitution(self.params.robot_restitution)
             .friction(self.params.friction)
             .build();
         let (body, _) = self.world.insert(body, chassis);
-        // grabber arms either side of the mouth
-        let arm_half_len = (half - front_face(p)) / 2.0;
-        for side in [-1.0f32, 1.0] {
-            let arm = ColliderBuilder::cuboid(arm_half_len, 0.01)
-                .translation(Vector::new(front_face(p) + arm_half_len, side * (half - 0.01)))
-                .density(0.0)
-                .restitution(self.params.robot_restitution)
-                .friction(self.params.friction)
-                .build();
-            self.world.insert_collider(arm, Some(body));
-        }
         // closed grabbers form a bar across the mouth
         let bar = ColliderBuilder::cuboid(0.006, half - 0.02)
             .translation(Vector::new(half - 0.006, 0.0))
@@ -402,6 +425,7 @@ impl Physics {
             holding: false,
             kicker_on_s: 0.0,
             kicks: 0,
+            pending_kick: None,
         });
         self.robots.len() - 1
     }
@@ -507,15 +531,29 @@ impl Physics {
         );
     }
 
-    /// Advance one step of `params.dt`.
+    /// Control sub-step length, seconds: `dt / control_substeps`.
+    pub fn control_dt(&self) -> f32 {
+        self.params.dt / self.params.control_substeps as f32
+    }
+
+    /// Advance one full step of `params.dt`: `control_substeps` control
+    /// sub-steps with the current actuators, then the bodies.
     pub fn step(&mut self) {
-        let dt = self.params.dt;
-        let rp = self.params.robot.clone();
+        let cdt = self.control_dt();
+        for _ in 0..self.params.control_substeps {
+            self.control_step(cdt);
+        }
+        self.body_step();
+    }
+
+    /// Advance the robots' wheels, encoders, grabbers and kicker timing by
+    /// `dt` seconds (cheap; no rigid-body step). The sim calls this once per
+    /// firmware poll, then [`Physics::body_step`] every `control_substeps`.
+    pub fn control_step(&mut self, dt: f32) {
+        let rp = &self.params.robot;
         let ball_r = self.params.ball_radius_mm * MM;
         let ball_pos = self.world.bodies[self.ball].translation();
-        let mut ball_set: Option<(Vector, Vector)> = None;
         for r in &mut self.robots {
-            // wheels
             for k in 0..2 {
                 let cmd = r.act.motors[k].clamp(-255, 255);
                 let (target, rate) = if r.act.brake {
@@ -529,7 +567,6 @@ impl Physics {
                 r.wheel[k] += dv;
                 r.travel[k] += (r.wheel[k] * dt) as f64;
             }
-            // grabbers
             let rate = match r.act.grabber {
                 Grabber::Stop => 0.0,
                 Grabber::Open => 1.0 / rp.grabber_open_time,
@@ -538,21 +575,12 @@ impl Physics {
             };
             let was = r.opening;
             r.opening = (r.opening + rate * dt).clamp(0.0, 1.0);
-            let body = &self.world.bodies[r.body];
-            let pose = *body.position();
-            let local_ball = pose.inverse_transform_point(ball_pos);
-            let ff = front_face(&rp);
-            let in_mouth = local_ball.x >= ff - 0.005
-                && local_ball.x <= ff + 2.5 * ball_r
-                && local_ball.y.abs() <= rp.size_mm * MM / 2.0 - 0.02 - ball_r * 0.5;
+            let pose = *self.world.bodies[r.body].position();
+            let in_mouth = in_mouth(rp, ball_r, pose.inverse_transform_point(ball_pos));
             if rate < 0.0 && was >= 0.5 && r.opening < 0.5 && in_mouth {
                 r.holding = true;
             }
             if r.opening >= 0.5 {
-                r.holding = false;
-            }
-            if r.holding && (local_ball - mouth_hold_point(&rp, ball_r)).length() > 0.04 {
-                // knocked out of the grabbers
                 r.holding = false;
             }
             // kicker: the impulse grows with the time it is on
@@ -565,12 +593,27 @@ impl Physics {
                 if speed > 0.0 && in_mouth {
                     r.holding = false;
                     r.kicks += 1;
-                    let fwd = pose.rotation.transform_vector(Vector::X);
-                    let base = body.linvel();
-                    ball_set = Some((ball_pos, base + fwd * speed));
+                    r.pending_kick = Some(speed);
                 }
             }
-            // drive the body from its wheels (minus slip)
+        }
+    }
+
+    /// Set the bodies' velocities from the wheels, resolve holding and
+    /// kicks, apply the ball's rolling resistance and step rapier by `dt`.
+    pub fn body_step(&mut self) {
+        let dt = self.params.dt;
+        let rp = &self.params.robot;
+        let ball_r = self.params.ball_radius_mm * MM;
+        let ball_pos = self.world.bodies[self.ball].translation();
+        let mut ball_set: Option<(Vector, Vector)> = None;
+        for r in &mut self.robots {
+            let pose = *self.world.bodies[r.body].position();
+            let local_ball = pose.inverse_transform_point(ball_pos);
+            if r.holding && (local_ball - mouth_hold_point(rp, ball_r)).length() > 0.04 {
+                // knocked out of the grabbers
+                r.holding = false;
+            }
             let vl = r.wheel[0] * (1.0 - r.slip[0]);
             let vr = r.wheel[1] * (1.0 - r.slip[1]);
             let v = (vl + vr) / 2.0;
@@ -579,40 +622,51 @@ impl Physics {
             let b = &mut self.world.bodies[r.body];
             b.set_linvel(fwd * v, true);
             b.set_angvel(w, true);
-            if r.holding {
-                let hold = pose.transform_point(mouth_hold_point(&rp, ball_r));
+            if let Some(speed) = r.pending_kick.take() {
+                ball_set = Some((ball_pos, fwd * (v + speed)));
+            } else if r.holding {
+                let hold = pose.transform_point(mouth_hold_point(rp, ball_r));
                 let rel = hold - pose.translation;
                 let vel = fwd * v + Vector::new(-rel.y, rel.x) * w;
                 ball_set = Some((hold, vel));
             }
-            let bar_enabled = r.opening < 0.3 && !r.holding && !in_mouth;
+            let bar_enabled = r.opening < 0.3 && !r.holding && !in_mouth(rp, ball_r, local_ball);
             if let Some(c) = self.world.colliders.get_mut(r.bar) {
                 if c.is_enabled() != bar_enabled {
                     c.set_enabled(bar_enabled);
                 }
             }
         }
-        // ball rolling resistance (or being carried / kicked)
-        {
-            let b = &mut self.world.bodies[self.ball];
-            if let Some((pos, vel)) = ball_set {
-                b.set_translation(pos, true);
-                b.set_linvel(vel, true);
-            } else {
-                let v = b.linvel();
-                let s = v.length();
-                if s > 0.0 {
-                    let p = &self.params;
-                    let ns = ((s - p.ball_rolling_decel * dt).max(0.0)) * (1.0 - p.ball_damping * dt);
-                    let nv = if ns < p.ball_stop_speed { Vector::ZERO } else { v * (ns / s) };
-                    b.set_linvel(nv, false);
-                }
+        let b = &mut self.world.bodies[self.ball];
+        if let Some((pos, vel)) = ball_set {
+            b.set_translation(pos, true);
+            b.set_linvel(vel, true);
+        } else {
+            let v = b.linvel();
+            let s = v.length();
+            if s > 0.0 {
+                let p = &self.params;
+                let ns = (s - p.ball_rolling_decel * dt).max(0.0) * (1.0 - p.ball_damping * dt);
+                let nv = if ns < p.ball_stop_speed {
+                    Vector::ZERO
+                } else {
+                    v * (ns / s)
+                };
+                b.set_linvel(nv, false);
             }
         }
         self.world.step();
         self.time_s += dt as f64;
         self.steps += 1;
     }
+}
+
+/// Is the ball (robot frame, m) in the mouth between the grabber arms?
+fn in_mouth(rp: &RobotParams, ball_r: f32, local_ball: Vector) -> bool {
+    let ff = front_face(rp);
+    local_ball.x >= ff - 0.005
+        && local_ball.x <= ff + 2.5 * ball_r
+        && local_ball.y.abs() <= rp.size_mm * MM / 2.0 - 0.02 - ball_r * 0.5
 }
 
 /// Fixed walls round the floor, with a goal pocket in each short end.
@@ -623,15 +677,9 @@ fn add_walls(world: &mut PhysicsWorld, params: &PhysicsParams) {
     let (gy0, gy1) = pitch::goal_mouth_y();
     let (gy0, gy1) = (gy0 as f32 * MM, gy1 as f32 * MM);
     let gd = pitch::GOAL_DEPTH_MM as f32 * MM;
+    let mut parts: Vec<(Pose, SharedShape)> = Vec::new();
     let mut wall = |cx: f32, cy: f32, hx: f32, hy: f32| {
-        world.insert_collider(
-            ColliderBuilder::cuboid(hx, hy)
-                .translation(Vector::new(cx, cy))
-                .restitution(params.wall_restitution)
-                .friction(params.friction)
-                .build(),
-            None,
-        );
+        parts.push((Pose::translation(cx, cy), SharedShape::cuboid(hx, hy)));
     };
     // long walls
     wall(l / 2.0, -t, l / 2.0 + 2.0 * t + gd, t);
@@ -645,6 +693,18 @@ fn add_walls(world: &mut PhysicsWorld, params: &PhysicsParams) {
         let mid = x_line + out * gd / 2.0;
         wall(mid, gy0 - t, gd / 2.0, t);
         wall(mid, gy1 + t, gd / 2.0, t);
-        wall(x_line + out * (gd + t), (gy0 + gy1) / 2.0, t, (gy1 - gy0) / 2.0 + 2.0 * t);
+        wall(
+            x_line + out * (gd + t),
+            (gy0 + gy1) / 2.0,
+            t,
+            (gy1 - gy0) / 2.0 + 2.0 * t,
+        );
     }
+    world.insert_collider(
+        ColliderBuilder::compound(parts)
+            .restitution(params.wall_restitution)
+            .friction(params.friction)
+            .build(),
+        None,
+    );
 }

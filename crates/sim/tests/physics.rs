@@ -42,8 +42,17 @@ fn a_ball_bounces_off_the_wall() {
 #[test]
 fn full_motors_reach_about_one_metre_per_second_with_the_acceleration_limit() {
     let mut p = Physics::new(PhysicsParams::default(), 2).unwrap();
-    let i = p.add_robot(Pose2d { mm: [500.0, 1100.0], heading: 0.0 });
-    p.set_actuators(i, Actuators { motors: [255, 255], ..Default::default() });
+    let i = p.add_robot(Pose2d {
+        mm: [500.0, 1100.0],
+        heading: 0.0,
+    });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [255, 255],
+            ..Default::default()
+        },
+    );
     run(&mut p, 0.2);
     // 0.2 s at 2.5 m/s^2: 0.5 m/s, 50 mm travelled
     let x02 = p.robot_pose(i).mm[0] - 500.0;
@@ -54,14 +63,26 @@ fn full_motors_reach_about_one_metre_per_second_with_the_acceleration_limit() {
     assert!((900.0..1050.0).contains(&x12), "{x12}");
     let enc = p.encoders(i);
     let enc_mm = (enc[0] as f64 + enc[1] as f64) / 2.0 * 0.698;
-    assert!(enc_mm > x12 && enc_mm < x12 * 1.05, "slip: enc {enc_mm} body {x12}");
+    assert!(
+        enc_mm > x12 && enc_mm < x12 * 1.05,
+        "slip: enc {enc_mm} body {x12}"
+    );
 }
 
 #[test]
 fn opposite_motors_spin_on_the_spot() {
     let mut p = Physics::new(PhysicsParams::default(), 3).unwrap();
-    let i = p.add_robot(Pose2d { mm: [1000.0, 1000.0], heading: 0.0 });
-    p.set_actuators(i, Actuators { motors: [-100, 100], ..Default::default() });
+    let i = p.add_robot(Pose2d {
+        mm: [1000.0, 1000.0],
+        heading: 0.0,
+    });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [-100, 100],
+            ..Default::default()
+        },
+    );
     run(&mut p, 0.5);
     let pose = p.robot_pose(i);
     assert!(pose.heading > 0.5, "turned left: {}", pose.heading);
@@ -71,8 +92,17 @@ fn opposite_motors_spin_on_the_spot() {
 #[test]
 fn a_robot_is_stopped_by_the_wall() {
     let mut p = Physics::new(PhysicsParams::default(), 4).unwrap();
-    let i = p.add_robot(Pose2d { mm: [2700.0, 300.0], heading: 0.0 });
-    p.set_actuators(i, Actuators { motors: [255, 255], ..Default::default() });
+    let i = p.add_robot(Pose2d {
+        mm: [2700.0, 300.0],
+        heading: 0.0,
+    });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [255, 255],
+            ..Default::default()
+        },
+    );
     run(&mut p, 2.0);
     let x = p.robot_pose(i).mm[0];
     assert!(x < 3000.0 - 85.0 && x > 2850.0, "{x}");
@@ -81,27 +111,66 @@ fn a_robot_is_stopped_by_the_wall() {
 #[test]
 fn a_driving_robot_pushes_the_ball_and_closed_grabbers_carry_it() {
     let mut p = Physics::new(PhysicsParams::default(), 5).unwrap();
-    let i = p.add_robot(Pose2d { mm: [1000.0, 1100.0], heading: 0.0 });
+    let i = p.add_robot(Pose2d {
+        mm: [1000.0, 1100.0],
+        heading: 0.0,
+    });
     p.place_ball([1150.0, 1100.0], [0.0, 0.0]);
     // open grabbers, creep onto the ball
-    p.set_actuators(i, Actuators { grabber: Grabber::Open, ..Default::default() });
+    p.set_actuators(
+        i,
+        Actuators {
+            grabber: Grabber::Open,
+            ..Default::default()
+        },
+    );
     run(&mut p, 0.3);
-    p.set_actuators(i, Actuators { motors: [60, 60], grabber: Grabber::Open, ..Default::default() });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [60, 60],
+            grabber: Grabber::Open,
+            ..Default::default()
+        },
+    );
     run(&mut p, 1.0);
     assert!(!p.is_holding(i));
     // close on it
-    p.set_actuators(i, Actuators { grabber: Grabber::CloseSlow, ..Default::default() });
+    p.set_actuators(
+        i,
+        Actuators {
+            grabber: Grabber::CloseSlow,
+            ..Default::default()
+        },
+    );
     run(&mut p, 0.5);
     assert!(p.is_holding(i), "holding after closing");
     // turn and drive: the ball comes along
-    p.set_actuators(i, Actuators { motors: [-80, 80], grabber: Grabber::CloseSlow, ..Default::default() });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [-80, 80],
+            grabber: Grabber::CloseSlow,
+            ..Default::default()
+        },
+    );
     run(&mut p, 0.4);
-    p.set_actuators(i, Actuators { motors: [150, 150], grabber: Grabber::CloseSlow, ..Default::default() });
+    p.set_actuators(
+        i,
+        Actuators {
+            motors: [150, 150],
+            grabber: Grabber::CloseSlow,
+            ..Default::default()
+        },
+    );
     run(&mut p, 1.0);
     let pose = p.robot_pose(i);
     let ball = p.ball_mm();
     assert!(p.is_holding(i));
-    let ahead = [pose.mm[0] + 76.5 * pose.heading.cos(), pose.mm[1] + 76.5 * pose.heading.sin()];
+    let ahead = [
+        pose.mm[0] + 76.5 * pose.heading.cos(),
+        pose.mm[1] + 76.5 * pose.heading.sin(),
+    ];
     assert!(dist(ball, ahead) < 30.0, "ball {ball:?} robot {pose:?}");
     assert!(dist(ball, [1150.0, 1100.0]) > 300.0, "moved with the robot");
 }
@@ -111,17 +180,39 @@ fn longer_kicks_kick_further() {
     let mut speeds = Vec::new();
     for kick_ms in [150.0, 250.0, 350.0] {
         let mut p = Physics::new(PhysicsParams::default(), 6).unwrap();
-        let i = p.add_robot(Pose2d { mm: [400.0, 1100.0], heading: 0.0 });
+        let i = p.add_robot(Pose2d {
+            mm: [400.0, 1100.0],
+            heading: 0.0,
+        });
         p.place_ball([400.0 + 80.0, 1100.0], [0.0, 0.0]);
-        p.set_actuators(i, Actuators { grabber: Grabber::Open, ..Default::default() });
+        p.set_actuators(
+            i,
+            Actuators {
+                grabber: Grabber::Open,
+                ..Default::default()
+            },
+        );
         run(&mut p, 0.3);
-        p.set_actuators(i, Actuators { grabber: Grabber::Stop, kicker: true, ..Default::default() });
+        p.set_actuators(
+            i,
+            Actuators {
+                grabber: Grabber::Stop,
+                kicker: true,
+                ..Default::default()
+            },
+        );
         run(&mut p, kick_ms / 1000.0);
         p.set_actuators(i, Actuators::default());
         run(&mut p, 0.01);
         assert_eq!(p.kicks(i), 1);
         speeds.push(p.ball_velocity_mm_s()[0]);
     }
-    assert!(speeds[0] < speeds[1] && speeds[1] < speeds[2], "launch speeds {speeds:?}");
-    assert!(speeds[0] > 300.0 && speeds[2] < 3100.0, "launch speeds {speeds:?}");
+    assert!(
+        speeds[0] < speeds[1] && speeds[1] < speeds[2],
+        "launch speeds {speeds:?}"
+    );
+    assert!(
+        speeds[0] > 300.0 && speeds[2] < 3100.0,
+        "launch speeds {speeds:?}"
+    );
 }
