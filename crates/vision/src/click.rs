@@ -254,7 +254,7 @@ pub fn set_colours_in_toml(
         t.insert("min".into(), arr(fit.range.min));
         t.insert("max".into(), arr(fit.range.max));
     }
-    let out = toml::to_string_pretty(&doc).map_err(|e| CalibrationError::Invalid {
+    let out = toml::to_string(&doc).map_err(|e| CalibrationError::Invalid {
         path: origin.to_string(),
         message: e.to_string(),
     })?;

@@ -1,10 +1,57 @@
+//! `touchline calibrate colours`: colour thresholds from clicks (spec 2.2).
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Args;
+use vision::RgbFrame;
+use vision::calibration::write_atomic;
+use vision::click::{Click, SV_MARGIN, fit_clicks, set_colours_in_toml};
 
 #[derive(Args)]
-pub struct ColoursArgs {}
+pub struct ColoursArgs {
+    /// Calibration file (TOML) to update; created if missing. Its other
+    /// sections and keys are kept.
+    #[arg(long)]
+    pub calibration: PathBuf,
+    /// The frame clicked on.
+    #[arg(long)]
+    pub image: PathBuf,
+    /// COLOUR=X,Y (red, yellow, blue, pink, green; pixel x right, y down).
+    /// Several clicks on one colour widen its range.
+    #[arg(long = "click", required = true, value_parser = parse_click)]
+    pub clicks: Vec<Click>,
+}
 
-pub fn run(_args: ColoursArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this subcommand is not implemented yet")
+fn parse_click(s: &str) -> Result<Click, String> {
+    s.parse()
+}
+
+pub fn run(a: ColoursArgs) -> anyhow::Result<ExitCode> {
+    let origin = a.calibration.display().to_string();
+    let text = if a.calibration.exists() {
+        std::fs::read_to_string(&a.calibration).with_context(|| format!("cannot read {origin}"))?
+    } else {
+        String::new()
+    };
+    let img = vision::load_rgb(&a.image)?;
+    let frame = RgbFrame::from_image(&img)?;
+    let fits = fit_clicks(&frame, &a.clicks).with_context(|| format!("{origin} left unchanged"))?;
+    let out = set_colours_in_toml(&text, &fits, &origin)?;
+    write_atomic(&a.calibration, out.as_bytes(), false)
+        .with_context(|| format!("cannot write {origin}"))?;
+    for (c, f) in &fits {
+        println!(
+            "{}: min = {:?}, max = {:?} (H from {} click(s), {} pixel(s); S/V min {:.0}% of the darkest clicked)",
+            c.name(),
+            f.range.min,
+            f.range.max,
+            f.clicks,
+            f.pixels,
+            SV_MARGIN * 100.0
+        );
+    }
+    println!("wrote {origin}");
+    Ok(ExitCode::SUCCESS)
 }
