@@ -57,5 +57,6 @@ avr-size -C --mcu=atmega328p "$elf" || avr-size "$elf"
 mkdir -p "$crate/harness/build"
 cc -O2 -Wall -Wextra -I/usr/include/simavr "$crate/harness/harness.c" \
     -o "$crate/harness/build/harness" -lsimavr -lm || fail "building the simavr harness"
-timeout 300 "$crate/harness/build/harness" "$elf" 2 || fail "simavr test"
+bss_end=$(avr-nm "$elf" | awk '/ __bss_end$/ {print $1}')
+timeout 300 "$crate/harness/build/harness" "$elf" 2 "$bss_end" || fail "simavr test"
 echo "avr: simavr test passed"

@@ -7,7 +7,9 @@
  * proportional to the motor PWM: 255 = 1 m/s, 698 um per count), samples the
  * actuator pins every 0.1 ms, and checks acks and pin activity.
  *
- * Usage: harness FIRMWARE.elf [ROBOT_ID]
+ * Usage: harness FIRMWARE.elf [ROBOT_ID [BSS_END_HEX]]
+ * (BSS_END_HEX: data-space address of the end of the statics, e.g. from
+ * `avr-nm firmware.elf | grep __bss_end`; enables the stack margin check.)
  * Prints one line per check ("ok"/"FAIL"), the measurements, and a final
  * "N passed, N failed"; exits 1 if any check failed.
  */
@@ -274,13 +276,24 @@ static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p)
 /* ------------------------------------------------------------ running */
 static avr_cycle_count_t busy_cycles;
 static int crashed;
+static int resets; /* chip resets seen (watchdog) */
+static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p);
 static unsigned min_sp = 0xffff; /* lowest stack pointer seen */
+static unsigned bss_end;          /* end of the statics (argv[3], from avr-nm __bss_end), 0 = unknown */
 static void run_until(avr_cycle_count_t end)
 {
     while (avr->cycle < end) {
         int before = avr->state;
         avr_cycle_count_t c0 = avr->cycle;
+        uint32_t pc0 = avr->pc;
         int st = avr_run(avr);
+        if (avr->pc == 0 && pc0 != 0) {
+            /* simavr's reset drops every cycle timer: start the sampler again */
+            resets++;
+            avr_cycle_timer_register(avr, SAMPLE_CYCLES, sample_cb, NULL);
+            if (feeding)
+                avr_cycle_timer_register(avr, 1, feed_cb, NULL);
+        }
         if (before == cpu_Running)
             busy_cycles += avr->cycle - c0;
         unsigned sp = avr->data[0x5d] | (avr->data[0x5e] << 8);
@@ -346,6 +359,7 @@ static void boot(const char *elf, int answer)
     memset(wheel_ticks, 0, sizeof wheel_ticks);
     busy_cycles = 0;
     crashed = 0;
+    resets = 0;
     avr_cycle_timer_register(avr, SAMPLE_CYCLES, sample_cb, NULL);
 }
 
@@ -434,6 +448,8 @@ static int p_grab_any(const pins_t *p) { return p->grab != 0; }
 
 /* ------------------------------------------------------------ tests */
 
+static void check_no_reset(void);
+
 static void test_radio_setup(void)
 {
     printf("\n# radio set-up, radio answering\n");
@@ -451,6 +467,84 @@ static void test_radio_setup(void)
     }
     check(cur.led == 1, "LED (D13) lit: every set-up step answered");
     check(cur.left == 0 && cur.right == 0 && !cur.kick && cur.grab == 0, "actuators off after boot");
+    check_no_reset();
+}
+
+/* Count of the guard string in everything the AVR sent: one per boot. */
+static int guards_sent(void)
+{
+    int n = 0;
+    size_t g = strlen(guard);
+    for (int i = 0; i + (int)g <= tx_n; i++)
+        if (memcmp(tx + i, guard, g) == 0)
+            n++;
+    return n;
+}
+static void check_no_reset(void)
+{
+    int n = guards_sent();
+    check(n == 1 && resets == 0, "no reset during the run (radio set-up sent %d times, %d resets)", n, resets);
+}
+
+static int p_motors_off_and_reset(const pins_t *p) { return p->left == 0 && p->right == 0; }
+
+/* A hung firmware: the harness sends the robot on a long move, then makes
+ * the CPU spin in "rjmp .-2" (written over the last flash word), interrupt
+ * handlers still running. The PWM hardware keeps the motors running until the watchdog resets
+ * the chip; after the reset the firmware must turn them off and boot again. */
+static void test_watchdog(void)
+{
+    printf("\n# watchdog: a hung main loop is reset\n");
+    boot_ready(1, 400);
+    uint8_t prog[] = {0x02, 0xd0, 0x07}; /* move 2000 */
+    char pkt[128], ck[3];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    send_str(pkt);
+    run_ms(200);
+    check(cur.left > 0 && cur.right > 0, "moving before the hang");
+    uint32_t hang = avr->flashend - 1; /* last word */
+    avr->flash[hang] = 0xff;           /* rjmp .-2 = 0xcfff, little-endian */
+    avr->flash[hang + 1] = 0xcf;
+    avr->pc = hang; /* interrupts stay on: handlers run, the main loop is stuck */
+    avr_cycle_count_t t0 = avr->cycle;
+    run_ms(1000);
+    double off = first_stable(t0, p_motors_off_and_reset, NULL, 1.0);
+    check(off > 400 && off < 700, "motors off %.1f ms after the hang (watchdog 0.5 s nominal)", off);
+    int n = guards_sent();
+    check(resets == 1 && n == 2, "the chip was reset once and the firmware booted again (radio set-up sent %d times)",
+          n);
+}
+
+/* Peripheral set-up after boot, read from the I/O registers (simavr passes
+ * UART bytes whatever the baud, so the baud is checked here). */
+static void test_registers(void)
+{
+    printf("\n# peripheral registers after boot\n");
+    boot_ready(1, 400);
+    uint8_t *d = avr->data;
+    int u2x = (d[0xC0] >> 1) & 1;
+    unsigned ubrr = d[0xC4] | ((d[0xC5] & 0x0f) << 8);
+    double baud = (double)F_CPU / ((u2x ? 8 : 16) * (ubrr + 1.0));
+    double err = (baud / 115200.0 - 1) * 100;
+    check(fabs(err) < 2.5, "USART0 %.0f baud (U2X %d, UBRR %u): %+.1f %% from 115200", baud, u2x, ubrr, err);
+    check((d[0xC2] & 0x3e) == 0x06 && (d[0xC1] & 0x04) == 0, "USART0 8N1 (UCSR0C %02x)", d[0xC2]);
+    check((d[0xC1] & 0x98) == 0x98, "USART0 RX, TX and RX interrupt enabled (UCSR0B %02x)", d[0xC1]);
+    /* Timer0 CTC, clk/64, OCR0A 249, compare A interrupt: 1 kHz */
+    check((d[0x44] & 3) == 2 && (d[0x45] & 0x0f) == 3 && d[0x47] == 249 && (d[0x6E] & 2),
+          "Timer0: CTC, clk/64, OCR0A 249, OCIE0A (1 ms tick)");
+    /* Timer1: COM1A1 COM1B1, WGM 0001 phase-correct 8-bit, clk/1 */
+    check(d[0x80] == 0xA1 && (d[0x81] & 0x1f) == 0x01, "Timer1: OC1A/OC1B non-inverting phase-correct 8-bit PWM, clk/1 "
+          "(TCCR1A %02x TCCR1B %02x)", d[0x80], d[0x81]);
+    check((d[0xB0] & 0x33) == 0x21 && (d[0xB1] & 0x0f) == 0x01, "Timer2: OC2B non-inverting phase-correct PWM, clk/1 "
+          "(TCCR2A %02x TCCR2B %02x)", d[0xB0], d[0xB1]);
+    check((d[0x24] & 0x3f) == 0x3f, "DDRB: PB0..PB5 outputs (%02x)", d[0x24]);
+    check((d[0x2A] & 0xfc) == 0xfc && (d[0x2A] & 0x01) == 0, "DDRD: PD2..PD7 outputs, PD0 input (%02x)", d[0x2A]);
+    check((d[0x27] & 0x0f) == 0 && (d[0x6B + 1] & 0x0f) == 0x0f && (d[0x68] & 0x02),
+          "encoders: PC0..PC3 inputs, PCINT8..11 enabled, PCIE1 (DDRC %02x PCMSK1 %02x PCICR %02x)", d[0x27], d[0x6C],
+          d[0x68]);
+    check((d[0x60] & 0x2f) == 0x0d, "watchdog: reset mode, 0.5 s (WDTCSR %02x)", d[0x60]);
+    check(d[0x25] & 0x01, "radio enable (D8) high");
+    check_no_reset();
 }
 
 static void test_radio_silent(void)
@@ -470,7 +564,9 @@ static void test_radio_silent(void)
     send_str(pkt);
     run_ms(50);
     snprintf(ack, sizeof ack, "c$%s\r\n", ck);
-    check(tx_find(mark, ack) == mark, "after the set-up timed out, a packet is acked (%s)", pkt);
+    check(tx_find(mark, ack) == mark, "after the set-up timed out, a packet is acked (%.*s)", (int)strlen(pkt) - 2,
+          pkt);
+    check_no_reset();
 }
 
 static void test_move_kick(void)
@@ -547,6 +643,7 @@ static void test_move_kick(void)
         printf("      %8.1f  L %4d R %4d%s  kick %d  grab %2d (pwm %3d)\n", (changes[i].cycle - t0) / (double)MS(1),
                a->left, a->right, a->lbrake ? " brake" : "", a->kick, a->grab, a->grab_pwm);
     }
+    check_no_reset();
 }
 
 static int p_spin_cw(const pins_t *p) { return p->left > 0 && p->right < 0; }
@@ -580,6 +677,7 @@ static void test_spin_close(void)
         /* REFERENCE.md: slow close, (slow) open, fast close, slow close. */
         check(strcmp(ph, "cOCc-") == 0, "close sequence close slowly, open, close fast, close slowly, off: %s", ph);
     }
+    check_no_reset();
 }
 
 /* Extra busy CPU cycles that one packet costs: busy cycles over a window of
@@ -641,6 +739,7 @@ static void test_cycles(void)
         printf("MEASURE packet %-34s %2d bytes on the wire: %6.0f cycles (%4.0f per byte, %.2f ms of CPU)\n",
                cases[i].what, len, c, c / len, c / 16000.0);
     }
+    check_no_reset();
 }
 
 static void test_not_for_us(void)
@@ -666,6 +765,7 @@ static void test_not_for_us(void)
     run_ms(200);
     check(tx_n == mark, "bad checksum: no ack");
     check(first_change(t0, p_motors_any, NULL) < 0, "bad checksum: motors untouched");
+    check_no_reset();
 }
 
 static void test_replace(void)
@@ -692,6 +792,45 @@ static void test_replace(void)
     double mm = wheel_ticks[0] * UM_PER_TICK / 1000.0;
     check(mm > 100 && mm < 500, "travelled %.0f mm of 2000 before the stop", mm);
     (void)t0;
+    check_no_reset();
+}
+
+static int kick_pulses(avr_cycle_count_t from)
+{
+    int pulses = 0;
+    for (int i = 1; i < n_changes; i++)
+        if (changes[i].cycle >= from && changes[i].p.kick && !changes[i - 1].p.kick)
+            pulses++;
+    return pulses;
+}
+
+static void test_dedupe(void)
+{
+    printf("\n# sequence numbers: a resent program is acked again but not run again\n");
+    boot_ready(1, 400);
+    uint8_t prog[] = {0x0e, 0x07, 0x00, 0x04, 0x64, 0x00}; /* seq 7; kick 100 */
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    avr_cycle_count_t t0 = avr->cycle;
+    int mark = tx_n;
+    send_str(pkt);
+    run_ms(1500);
+    check(tx_find(mark, ack) == mark, "first copy acked (%.*s)", (int)strlen(pkt) - 2, pkt);
+    check(kick_pulses(t0) == 1, "first copy kicked");
+    mark = tx_n;
+    avr_cycle_count_t t1 = avr->cycle;
+    send_str(pkt);
+    run_ms(1500);
+    check(tx_find(mark, ack) == mark, "resent copy acked too");
+    check(kick_pulses(t1) == 0, "resent copy did not kick again (%d pulses)", kick_pulses(t1));
+    prog[1] = 0x08; /* seq 8: a new program */
+    make_packet(robot, 'c', prog, sizeof prog, pkt, ck);
+    avr_cycle_count_t t2 = avr->cycle;
+    send_str(pkt);
+    run_ms(1500);
+    check(kick_pulses(t2) == 1, "seq 8 kicked");
+    check_no_reset();
 }
 
 int main(int argc, char **argv)
@@ -703,6 +842,8 @@ int main(int argc, char **argv)
     elf_path = argv[1];
     if (argc > 2)
         robot = argv[2][0];
+    if (argc > 3)
+        bss_end = (unsigned)strtoul(argv[3], NULL, 16) & 0xffff;
     char ck[3];
     checksum("dt6bas2", ck);
     check(strcmp(ck, "La") == 0, "harness checksum(\"dt6bas2\") == \"La\" (got %s)", ck);
@@ -713,10 +854,18 @@ int main(int argc, char **argv)
     test_not_for_us();
     test_replace();
     test_spin_close();
+    test_dedupe();
+    test_registers();
+    test_watchdog();
     test_cycles();
     if (crashed)
         check(0, "simulated CPU stopped or crashed");
-    printf("MEASURE min_stack_pointer 0x%04x\n", min_sp);
+    printf("MEASURE deepest stack: SP 0x%04x, %u bytes below RAMEND 0x08ff\n", min_sp, 0x8ff - min_sp);
+    if (bss_end) {
+        printf("MEASURE free SRAM between the statics (end 0x%04x) and the deepest stack: %d bytes\n", bss_end,
+               (int)min_sp - (int)bss_end);
+        check((int)min_sp - (int)bss_end >= 128, "at least 128 bytes of SRAM never touched by the stack");
+    }
     printf("\n%d passed, %d failed\n", passed, failed);
     return failed ? 1 : 0;
 }

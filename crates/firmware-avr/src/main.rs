@@ -11,6 +11,7 @@ mod encoders;
 mod radio;
 mod settings;
 mod uart;
+mod watchdog;
 
 use firmware::{Config, Firmware};
 
@@ -35,6 +36,7 @@ static mut FIRMWARE: Firmware = Firmware::new(CONFIG);
 #[avr_device::entry]
 fn main() -> ! {
     let dp = avr_device::atmega328p::Peripherals::take().unwrap();
+    watchdog::start(&dp.CPU);
     board::init(&dp);
     clock::init(&dp.TC0);
     uart::init(&dp.USART0);
@@ -55,6 +57,7 @@ fn main() -> ! {
     fw.poll(last_poll, &mut hw);
     let mut buf = [0u8; 16];
     loop {
+        watchdog::feed();
         let n = uart::read(&mut buf);
         let now = clock::millis();
         for &b in &buf[..n] {

@@ -18,6 +18,7 @@
 use crate::clock::millis;
 use crate::settings::{RADIO_CHANNEL, RADIO_GUARD, RADIO_KEY};
 use crate::uart;
+use crate::watchdog;
 
 pub const STARTUP_MS: u32 = 100;
 pub const GUARD_TIMEOUT_MS: u32 = 1000;
@@ -46,10 +47,12 @@ fn await_ok(timeout_ms: u32) -> bool {
     let mut prev = 0u8;
     let mut buf = [0u8; 1];
     while millis().wrapping_sub(start) < timeout_ms {
+        watchdog::feed();
         if uart::read(&mut buf) == 1 {
             if prev == b'O' && buf[0] == b'K' {
                 let t = millis();
                 while millis().wrapping_sub(t) < LINE_END_MS {
+                    watchdog::feed();
                     if uart::read(&mut buf) == 1 && (buf[0] == b'\r' || buf[0] == b'\n') {
                         break;
                     }
@@ -73,6 +76,7 @@ fn drain_until_quiet() {
     let mut buf = [0u8; 8];
     let mut t = millis();
     while millis().wrapping_sub(t) < QUIET_MS {
+        watchdog::feed();
         if uart::read(&mut buf) > 0 {
             t = millis();
         }
@@ -89,7 +93,9 @@ fn command(parts: &[&str]) -> bool {
 
 pub fn setup() -> Setup {
     let start = millis();
-    while millis().wrapping_sub(start) < STARTUP_MS {}
+    while millis().wrapping_sub(start) < STARTUP_MS {
+        watchdog::feed();
+    }
     uart::discard_input();
 
     uart::write_blocking(RADIO_GUARD.as_bytes());
