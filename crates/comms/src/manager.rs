@@ -295,6 +295,14 @@ impl<L: Link> CommsManager<L> {
         self.robot(robot)?.pending.as_ref().map(|p| p.resends)
     }
 
+    /// The wire line (with `\r\n`) of the program pending for `robot`.
+    pub fn pending_frame(&self, robot: DeviceId) -> Option<&[u8]> {
+        self.robot(robot)?
+            .pending
+            .as_ref()
+            .map(|p| p.frame.as_slice())
+    }
+
     /// The earliest time a resend is due, if any packet is pending.
     pub fn next_deadline(&self) -> Option<Duration> {
         self.robots

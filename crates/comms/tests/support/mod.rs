@@ -1,1 +1,2 @@
 pub mod fake_stick;
+pub mod reliability;
