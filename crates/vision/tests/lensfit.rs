@@ -49,52 +49,78 @@ fn rot(axis: [f64; 3], deg: f64) -> [f64; 3] {
 
 /// Render a 9 x 6-square board (square = 1 unit, corner (i, j) of the
 /// pattern at (i, j); white margin of half a square) seen through `cam` at
-/// `pose`, on a mid-grey background, 2 x 2 supersampled. The ray of each
-/// raw pixel comes from undistorting it, so the image is exactly what the
-/// model predicts.
+/// `pose`, on a mid-grey background, 4 x 4 supersampled, with a little
+/// deterministic noise. The ray of each raw pixel comes from undistorting
+/// it, so the image is what the model predicts.
 fn render(cam: &CameraModel, pose: &Pose, w: usize, h: usize) -> GreyImage {
     let r = rodrigues(pose.rvec);
     let t = pose.tvec;
-    let mut data = vec![0.0f32; w * h];
-    for y in 0..h {
-        for x in 0..w {
+    let background = 120.0f32;
+    let mut data = vec![background; w * h];
+    // only pixels near the board's outline need rays
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for k in 0..=40 {
+        let s = k as f64 / 40.0;
+        for p in [
+            [-1.5 + 10.0 * s, -1.5],
+            [-1.5 + 10.0 * s, 5.5],
+            [-1.5, -1.5 + 7.0 * s],
+            [8.5, -1.5 + 7.0 * s],
+        ] {
+            if let Some(q) = project(cam, pose, p) {
+                x0 = x0.min(q[0]);
+                y0 = y0.min(q[1]);
+                x1 = x1.max(q[0]);
+                y1 = y1.max(q[1]);
+            }
+        }
+    }
+    let clampx = |v: f64| (v.max(0.0) as usize).min(w - 1);
+    let clampy = |v: f64| (v.max(0.0) as usize).min(h - 1);
+    let nrm = [r[0][2], r[1][2], r[2][2]];
+    let dist = nrm[0] * t[0] + nrm[1] * t[1] + nrm[2] * t[2];
+    for y in clampy(y0 - 3.0)..=clampy(y1 + 3.0) {
+        for x in clampx(x0 - 3.0)..=clampx(x1 + 3.0) {
             let mut acc = 0.0;
-            for (sx, sy) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
-                let ideal = cam.undistort_px([x as f64 + sx, y as f64 + sy]);
-                let d = [
-                    (ideal[0] - cam.cx) / cam.fx,
-                    (ideal[1] - cam.cy) / cam.fy,
-                    1.0,
-                ];
-                // board plane: n . X = n . t, n = third column of R
-                let nrm = [r[0][2], r[1][2], r[2][2]];
-                let denom = nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2];
-                let dist = nrm[0] * t[0] + nrm[1] * t[1] + nrm[2] * t[2];
-                let mut v = 120.0;
-                if denom.abs() > 1e-9 {
+            for sy in 0..4 {
+                for sx in 0..4 {
+                    let ideal = cam.undistort_px([
+                        x as f64 - 0.375 + 0.25 * sx as f64,
+                        y as f64 - 0.375 + 0.25 * sy as f64,
+                    ]);
+                    let d = [
+                        (ideal[0] - cam.cx) / cam.fx,
+                        (ideal[1] - cam.cy) / cam.fy,
+                        1.0,
+                    ];
+                    // board plane: n . X = n . t, n = third column of R
+                    let denom = nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2];
+                    let mut v = background;
                     let s = dist / denom;
-                    if s > 0.0 {
+                    if denom.abs() > 1e-9 && s > 0.0 {
                         let pc = [d[0] * s - t[0], d[1] * s - t[1], d[2] * s - t[2]];
                         // board coordinates: R^T (P - t)
                         let bx = r[0][0] * pc[0] + r[1][0] * pc[1] + r[2][0] * pc[2];
                         let by = r[0][1] * pc[0] + r[1][1] * pc[1] + r[2][1] * pc[2];
                         if (-1.5..8.5).contains(&bx) && (-1.5..5.5).contains(&by) {
                             v = 235.0;
-                            if (-1.0..8.0).contains(&bx) && (-1.0..5.0).contains(&by) {
-                                let parity = (bx.floor() as i64 + by.floor() as i64).rem_euclid(2);
-                                if parity == 0 {
-                                    v = 25.0;
-                                }
+                            let dark = (bx.floor() as i64 + by.floor() as i64).rem_euclid(2) == 0;
+                            if (-1.0..8.0).contains(&bx) && (-1.0..5.0).contains(&by) && dark {
+                                v = 25.0;
                             }
                         }
                     }
+                    acc += v;
                 }
-                acc += v;
             }
-            data[y * w + x] = (acc / 4.0) as f32;
+            data[y * w + x] = acc / 16.0;
         }
     }
-    // deterministic "noise" so the image is not perfectly clean
     let mut seed: u32 = 12345;
     for v in &mut data {
         seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
@@ -160,6 +186,37 @@ fn synthetic_poses() -> Vec<Pose> {
         .collect()
 }
 
+/// How far apart two models put the undistorted positions of the raw
+/// pixels (every 20 px in the ranges), after the best homography from one
+/// set to the other: what changes for positions on a plane (the pitch)
+/// once each model gets its own pitch homography. Pixels.
+fn worst_plane_difference(
+    a: &CameraModel,
+    b: &CameraModel,
+    xs: std::ops::RangeInclusive<usize>,
+    ys: std::ops::RangeInclusive<usize>,
+) -> f64 {
+    let mut pa = Vec::new();
+    let mut pb = Vec::new();
+    for y in ys.step_by(20) {
+        for x in xs.clone().step_by(20) {
+            let p = [x as f64, y as f64];
+            pa.push(a.undistort_px(p));
+            pb.push(b.undistort_px(p));
+        }
+    }
+    let h = vision::lensfit::fit::homography(&pb, &pa).expect("homography");
+    pa.iter()
+        .zip(&pb)
+        .map(|(p, q)| {
+            let w = h[2][0] * q[0] + h[2][1] * q[1] + h[2][2];
+            let u = (h[0][0] * q[0] + h[0][1] * q[1] + h[0][2]) / w;
+            let v = (h[1][0] * q[0] + h[1][1] * q[1] + h[1][2]) / w;
+            (u - p[0]).hypot(v - p[1])
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn synthetic_board_is_detected_in_order_and_sub_pixel() {
     let cam = camera_2016();
@@ -199,16 +256,10 @@ fn synthetic_fit_recovers_the_camera() {
     assert!((c.cx - cam.cx).abs() < 3.0, "cx {}", c.cx);
     assert!((c.cy - cam.cy).abs() < 3.0, "cy {}", c.cy);
     assert!((c.k1 - cam.k1).abs() < 0.02, "k1 {}", c.k1);
-    // the distortion as a whole: raw pixel positions over the image agree
-    let mut worst = 0.0f64;
-    for y in (0..480).step_by(40) {
-        for x in (0..640).step_by(40) {
-            let a = cam.undistort_px([x as f64, y as f64]);
-            let b = c.undistort_px([x as f64, y as f64]);
-            worst = worst.max((a[0] - b[0]).hypot(a[1] - b[1]));
-        }
-    }
-    assert!(worst < 1.5, "undistortion differs by up to {worst:.2} px");
+    // the model as a whole, over the part of the image the views cover
+    let worst = worst_plane_difference(&cam, &c, 80..=560, 60..=420);
+    eprintln!("worst plane difference {worst:.3} px");
+    assert!(worst < 0.5, "positions on a plane differ by up to {worst:.2} px");
 }
 
 #[test]
@@ -252,14 +303,24 @@ fn blank_and_partial_images_report_no_board() {
     };
     let e = find_chessboard(&blank, PATTERN).unwrap_err();
     assert!(e.to_string().contains("no chessboard"), "{e}");
-    // a board whose far half leaves the image
+    // a board with two of its corner columns off the image
     let cam = camera_2016();
     let pose = Pose {
         rvec: [0.0, 0.0, 0.0],
-        tvec: [-22.0, -3.0, 26.0],
+        tvec: [-24.0, -3.0, 26.0],
     };
+    let object = board_points(PATTERN, 1.0);
+    let outside = object
+        .iter()
+        .filter(|o| project(&cam, &pose, **o).unwrap()[0] < 0.0)
+        .count();
+    assert!(
+        outside >= 5 && outside < 40,
+        "{outside} corners outside the image"
+    );
     let img = render(&cam, &pose, 640, 480);
-    assert!(find_chessboard(&img, PATTERN).is_err());
+    let e = find_chessboard(&img, PATTERN).unwrap_err();
+    assert!(e.to_string().contains("no chessboard"), "{e}");
 }
 
 #[test]
@@ -346,6 +407,12 @@ fn tmp_profile_focal() {
         o.fixed[1] = false;
         let t = std::time::Instant::now();
         let fit = calibrate(&object, &views, 640, 480, &o).unwrap();
-        eprintln!("f {f} free: rms {:.5} {:?} it {} {:?}", fit.rms, fit.camera, fit.iterations, t.elapsed());
+        eprintln!(
+            "f {f} free: rms {:.5} {:?} it {} {:?}",
+            fit.rms,
+            fit.camera,
+            fit.iterations,
+            t.elapsed()
+        );
     }
 }

@@ -1,10 +1,152 @@
-use std::process::ExitCode;
+//! `touchline calibrate camera --calibration FILE IMAGES...`: fit the lens
+//! model (OpenCV's fx, fy, cx, cy; k1, k2, p1, p2, k3) to chessboard images
+//! and write it to the `[camera]` section of FILE, keeping the rest.
 
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
 use clap::Args;
+use vision::lensfit::{self, FitOptions, PatternSize};
 
 #[derive(Args)]
-pub struct CameraArgs {}
+pub struct CameraArgs {
+    /// Calibration file (TOML) whose [camera] section is set; created if
+    /// missing, every other section and key kept. Untouched on any error.
+    #[arg(long)]
+    pub calibration: PathBuf,
+    /// Chessboard images (PNG or JPEG), all the same size. Images without a
+    /// board are reported and skipped; at least 3 boards are needed.
+    pub images: Vec<PathBuf>,
+    /// Inner corners of the board, long side x short side (a board of
+    /// 9 x 6 squares has 8 x 5).
+    #[arg(long, default_value = "8x5", value_parser = parse_pattern)]
+    pub pattern: PatternSize,
+    /// Hold k3 at zero (OpenCV's CALIB_FIX_K3).
+    #[arg(long)]
+    pub fix_k3: bool,
+    /// Hold p1 and p2 at zero (OpenCV's CALIB_ZERO_TANGENT_DIST).
+    #[arg(long)]
+    pub fix_tangential: bool,
+    /// Fit and print, but do not write the file.
+    #[arg(long)]
+    pub dry_run: bool,
+}
 
-pub fn run(_args: CameraArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this subcommand is not implemented yet")
+fn parse_pattern(s: &str) -> Result<PatternSize, String> {
+    let (a, b) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}`: expected COLSxROWS, e.g. 8x5"))?;
+    let cols: usize = a.trim().parse().map_err(|_| format!("`{s}`: bad column count"))?;
+    let rows: usize = b.trim().parse().map_err(|_| format!("`{s}`: bad row count"))?;
+    if rows < 2 || cols < 3 || cols < rows || cols > 64 {
+        return Err(format!(
+            "`{s}`: need 3..64 inner corners on the long side (given first) and at least 2 on the short"
+        ));
+    }
+    Ok(PatternSize { cols, rows })
+}
+
+pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
+    if args.images.is_empty() {
+        bail!("no images given: touchline calibrate camera --calibration FILE IMAGES...");
+    }
+    // check the file before the work: an unreadable or invalid file fails now
+    lensfit::read_calibration_table(&args.calibration)?;
+    let started = Instant::now();
+    let mut options = FitOptions::default();
+    if args.fix_k3 {
+        options.fixed[8] = true;
+    }
+    if args.fix_tangential {
+        options.fixed[6] = true;
+        options.fixed[7] = true;
+    }
+    let p = args.pattern;
+    let result = lensfit::calibrate_images(&args.images, p, &options);
+    let cal = match result {
+        Ok(c) => c,
+        Err(lensfit::LensfitError::TooFewBoards {
+            found,
+            total,
+            need,
+            images,
+        }) => {
+            // say which images failed and why before giving up
+            for im in &images {
+                if let Err(why) = &im.corners {
+                    println!("skipped {}: {why}", im.path.display());
+                }
+            }
+            bail!(
+                "chessboard {} x {} found in only {found} of {total} images; at least {need} needed; {} not changed",
+                p.cols,
+                p.rows,
+                args.calibration.display()
+            );
+        }
+        Err(e) => {
+            return Err(anyhow::Error::new(e)
+                .context(format!("{} not changed", args.calibration.display())));
+        }
+    };
+    let fit = &cal.fit;
+    println!(
+        "chessboard {} x {} inner corners: found in {} of {} images",
+        p.cols,
+        p.rows,
+        cal.used.len(),
+        cal.images.len()
+    );
+    let mut view = 0;
+    for im in &cal.images {
+        match &im.corners {
+            Ok(_) => {
+                println!(
+                    "  used    {}  reprojection rms {:.3} px",
+                    im.path.display(),
+                    fit.per_view_rms[view]
+                );
+                view += 1;
+            }
+            Err(why) => println!("  skipped {}: {why}", im.path.display()),
+        }
+    }
+    let c = &fit.camera;
+    println!(
+        "camera {} x {} ({} views, {} iterations, {:.2} s):",
+        cal.width,
+        cal.height,
+        cal.used.len(),
+        fit.iterations,
+        started.elapsed().as_secs_f64()
+    );
+    println!("  fx = {:.3}  fy = {:.3}", c.fx, c.fy);
+    println!("  cx = {:.3}  cy = {:.3}", c.cx, c.cy);
+    println!(
+        "  distortion = [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   # k1 k2 p1 p2 k3",
+        c.k1, c.k2, c.p1, c.p2, c.k3
+    );
+    let (worst_i, worst) = fit
+        .per_view_rms
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, 0.0f64), |b, (i, r)| if r > b.1 { (i, r) } else { b });
+    println!(
+        "reprojection error: rms {:.4} px over {} corners (worst image {:.3} px: {})",
+        fit.rms,
+        cal.used.len() * p.count(),
+        worst,
+        cal.images[cal.used[worst_i]].path.display()
+    );
+    if args.dry_run {
+        println!("dry run: {} not written", args.calibration.display());
+    } else {
+        lensfit::write_camera_section(&args.calibration, &cal.camera_config())
+            .with_context(|| format!("calibration not saved to {}", args.calibration.display()))?;
+        println!("wrote [camera] to {}", args.calibration.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -34,6 +34,8 @@ pub enum LensfitError {
         found: usize,
         total: usize,
         need: usize,
+        /// What happened to each image.
+        images: Vec<ImageOutcome>,
     },
     #[error(transparent)]
     Fit(#[from] FitError),
@@ -153,6 +155,7 @@ pub fn calibrate_images(
             found: views.len(),
             total: paths.len(),
             need: MIN_BOARDS,
+            images,
         });
     }
     let (w, h) = size.expect("at least one board");
