@@ -228,10 +228,10 @@ async function clickColour([x, y]) {
     apply(out.calibration);
     const r = out.click.range;
     message(`${colour} from (${Math.round(x)}, ${Math.round(y)}): ${out.click.used} of 9 pixels used → min [${r.min}] max [${r.max}]`, 'ok');
-    await refreshMask();
-    await refreshDetections();
     const next = ORDER.find((c) => !state.view.clicked.includes(c));
-    if (next && next !== state.colour) selectColour(next);
+    if (next && next !== state.colour) selectColour(next); // the 2016 routine: colours in turn
+    else await refreshMask();
+    await refreshDetections();
   } catch (e) { message(e.message, 'error'); }
 }
 

@@ -85,6 +85,7 @@ impl App {
             .route("/", get(|| async { Html(assets::INDEX_HTML) }))
             .route("/calibrate", get(|| async { Html(assets::CALIBRATE_HTML) }))
             .route("/assets/{file}", get(asset))
+            .route("/favicon.ico", get(|| async { ([(header::CONTENT_TYPE, "image/svg+xml")], assets::FAVICON_SVG) }))
             .route("/ws", get(ws))
             .route("/api/status", get(status))
             .route("/api/tick", get(latest_tick))
@@ -129,6 +130,7 @@ impl App {
 mod assets {
     pub const INDEX_HTML: &str = include_str!("../assets/index.html");
     pub const CALIBRATE_HTML: &str = include_str!("../assets/calibrate.html");
+    pub const FAVICON_SVG: &str = "<svg xmlns='http://www.w3.org/2000/svg' viewBox='0 0 16 16'><rect width='16' height='16' fill='#2c6b3a'/><circle cx='8' cy='8' r='4' fill='#e0302a'/></svg>";
     pub const FILES: &[(&str, &str, &str)] = &[
         ("style.css", "text/css; charset=utf-8", include_str!("../assets/style.css")),
         ("common.js", "text/javascript; charset=utf-8", include_str!("../assets/common.js")),
