@@ -12,7 +12,7 @@ use comms::{
     setup_stick,
 };
 use protocol::{DeviceId, Instruction, Program};
-use support::fake_stick::{AckRobot, FakeStick, RealClock, StickBehaviour};
+use support::fake_stick::{AckRobot, FakeStick, FirmwareRobot, RealClock, StickBehaviour};
 
 fn quick_stick_config(channel: u8) -> StickConfig {
     StickConfig {
@@ -215,4 +215,39 @@ fn writes_while_disconnected_are_errors_not_panics() {
     let _ = link.read(&mut buf, a);
     assert_eq!(link.retry_at().unwrap() - a, Duration::from_secs(2));
     assert_eq!(link.connects(), 0);
+}
+
+/// The whole path: set-up over the pty, then a program to a robot running
+/// the real firmware core behind the fake stick; its ack comes back, and the
+/// robot starts the commands the program compiles to.
+#[test]
+fn set_up_then_drive_a_firmware_robot() {
+    let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let stick = FakeStick::start(StickBehaviour::default(), robot);
+    let mut clock = RealClock::new();
+    let mut link =
+        SerialLink::open(SerialConfig::new(stick.path.to_string_lossy()), clock.now()).unwrap();
+    setup_stick(
+        &mut link,
+        quick_stick_config(67),
+        &mut clock,
+        Duration::from_millis(2),
+    )
+    .unwrap();
+    let mut m = CommsManager::new(link, CommsConfig::default()).unwrap();
+    let p = Program::from_instructions(&[Instruction::Spin(900), Instruction::Move(300)]).unwrap();
+    m.send(DeviceId::ROBOT_2, &p, clock.now()).unwrap();
+    let (_, resends) = wait_for_ack(&mut m, &mut clock, DeviceId::ROBOT_2);
+    assert_eq!(resends, 0);
+    let give_up = Instant::now() + Duration::from_secs(10);
+    loop {
+        let started = log.lock().unwrap().commands.clone();
+        // 0x09 = low-level spin, 900 arc-minutes.
+        if started.contains(&(0x09, 900)) {
+            break;
+        }
+        assert!(Instant::now() < give_up, "spin never started: {started:?}");
+        clock.sleep(Duration::from_millis(2));
+    }
+    assert_eq!(log.lock().unwrap().programs, 1);
 }

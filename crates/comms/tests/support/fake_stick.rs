@@ -63,6 +63,92 @@ impl Robot for AckRobot {
     }
 }
 
+/// What a [`FirmwareRobot`] did, shared with the test.
+#[derive(Clone, Debug, Default)]
+pub struct FirmwareLog {
+    pub programs: u16,
+    pub duplicates: u16,
+    /// `(op, arg)` of every low-level command that started.
+    pub commands: Vec<(u8, i32)>,
+}
+
+struct LoggingModel {
+    model: firmware::model::ModelRobot,
+    log: Arc<Mutex<FirmwareLog>>,
+}
+
+impl firmware::Hardware for LoggingModel {
+    fn set_motors(&mut self, left: i16, right: i16) {
+        self.model.set_motors(left, right)
+    }
+    fn brake(&mut self) {
+        self.model.brake()
+    }
+    fn encoders(&mut self) -> [i32; 2] {
+        self.model.encoders()
+    }
+    fn set_kicker(&mut self, on: bool) {
+        self.model.set_kicker(on)
+    }
+    fn set_grabbers(&mut self, motion: firmware::GrabberMotion) {
+        self.model.set_grabbers(motion)
+    }
+    fn serial_write(&mut self, bytes: &[u8]) {
+        self.model.serial_write(bytes)
+    }
+    fn event(&mut self, event: firmware::Event) {
+        if let firmware::Event::CommandStarted { op, arg, .. } = event {
+            self.log.lock().unwrap().commands.push((op, arg));
+        }
+    }
+}
+
+/// A robot running the real firmware core on the host model robot.
+pub struct FirmwareRobot {
+    firmware: firmware::Firmware,
+    hw: LoggingModel,
+    last_ms: u32,
+}
+
+impl FirmwareRobot {
+    pub fn new(id: protocol::DeviceId) -> (Self, Arc<Mutex<FirmwareLog>>) {
+        let log = Arc::new(Mutex::new(FirmwareLog::default()));
+        (
+            FirmwareRobot {
+                firmware: firmware::Firmware::new(firmware::Config::new(id.as_byte())),
+                hw: LoggingModel {
+                    model: firmware::model::ModelRobot::new(Default::default()),
+                    log: log.clone(),
+                },
+                last_ms: 0,
+            },
+            log,
+        )
+    }
+
+    fn flush(&mut self, out: &mut Vec<u8>) {
+        out.extend_from_slice(self.hw.model.serial());
+        self.hw.model.clear_serial();
+        let s = self.firmware.stats();
+        let mut log = self.hw.log.lock().unwrap();
+        log.programs = s.programs;
+        log.duplicates = s.duplicates;
+    }
+}
+
+impl Robot for FirmwareRobot {
+    fn on_byte(&mut self, byte: u8, now_ms: u32, out: &mut Vec<u8>) {
+        self.firmware.on_byte(byte, now_ms, &mut self.hw);
+        self.flush(out);
+    }
+    fn poll(&mut self, now_ms: u32, out: &mut Vec<u8>) {
+        self.hw.model.advance(now_ms.saturating_sub(self.last_ms));
+        self.last_ms = now_ms;
+        self.firmware.poll(now_ms, &mut self.hw);
+        self.flush(out);
+    }
+}
+
 /// How the stick behaves.
 pub struct StickBehaviour {
     pub guard: String,
