@@ -3,5 +3,9 @@
 
 pub mod physics;
 pub mod pitch;
+pub mod render;
+pub mod scene;
 
 pub use physics::{Actuators, Grabber, Physics, PhysicsParams, Pose2d, RobotParams};
+pub use render::{RenderParams, Renderer, camera_calibration};
+pub use scene::{BallTruth, FrameTruth, RobotTruth, Scene, SceneRobot, random_scene};
