@@ -515,6 +515,37 @@ static void test_watchdog(void)
           n);
 }
 
+/* Back-to-back packets at full line rate: the longest program for us is
+ * followed at once by two more packets; the RX ring must absorb the bytes
+ * that arrive while the first one is decoded and compiled. */
+static void test_back_to_back(void)
+{
+    printf("\n# back-to-back packets at line rate\n");
+    boot_ready(1, 400);
+    char other = robot == '1' ? '2' : '1';
+    uint8_t p1[39], p2[39];
+    for (int i = 0; i < 39; i += 3) {
+        p1[i] = p2[i] = 0x00;
+        p1[i + 1] = 0x01;
+        p2[i + 1] = 0x02;
+        p1[i + 2] = p2[i + 2] = 0x00;
+    }
+    char a[128], b[128], c[128], cka[3], ckb[3], ckc[3], acks[64];
+    make_packet(robot, 'c', p1, sizeof p1, a, cka);
+    make_packet(other, 'c', p1, sizeof p1, b, ckb);
+    make_packet(robot, 'c', p2, sizeof p2, c, ckc);
+    snprintf(acks, sizeof acks, "c$%s\r\nc$%s\r\n", cka, ckc);
+    int mark = tx_n;
+    send_str(a);
+    send_str(b);
+    send_str(c);
+    run_ms(100);
+    int ok = tx_n - mark == (int)strlen(acks) && memcmp(tx + mark, acks, strlen(acks)) == 0;
+    check(ok, "58-byte packet for us, 58 for the other robot, 58 for us, no gaps: exactly our two acks (%d bytes)",
+          tx_n - mark);
+    check_no_reset();
+}
+
 /* Peripheral set-up after boot, read from the I/O registers (simavr passes
  * UART bytes whatever the baud, so the baud is checked here). */
 static void test_registers(void)
@@ -855,6 +886,7 @@ int main(int argc, char **argv)
     test_replace();
     test_spin_close();
     test_dedupe();
+    test_back_to_back();
     test_registers();
     test_watchdog();
     test_cycles();
