@@ -277,6 +277,7 @@ static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p)
 static avr_cycle_count_t busy_cycles;
 static int crashed;
 static int resets; /* chip resets seen (watchdog) */
+static double moving_cycles_per_ms; /* measured in test_move_kick */
 static avr_cycle_count_t sample_cb(avr_t *a, avr_cycle_count_t when, void *p);
 static unsigned min_sp = 0xffff; /* lowest stack pointer seen */
 static unsigned bss_end;          /* end of the statics (argv[3], from avr-nm __bss_end), 0 = unknown */
@@ -543,6 +544,20 @@ static void test_back_to_back(void)
     int ok = tx_n - mark == (int)strlen(acks) && memcmp(tx + mark, acks, strlen(acks)) == 0;
     check(ok, "58-byte packet for us, 58 for the other robot, 58 for us, no gaps: exactly our two acks (%d bytes)",
           tx_n - mark);
+    /* The same while driving (drive control in every 1 ms poll). */
+    uint8_t mv[] = {0x02, 0xd0, 0x07}; /* move 2000 */
+    char m[128], ckm[3];
+    make_packet(robot, 'c', mv, sizeof mv, m, ckm);
+    send_str(m);
+    run_ms(150);
+    int moving = cur.left > 0 && cur.right > 0;
+    mark = tx_n;
+    send_str(a);
+    send_str(b);
+    send_str(c);
+    run_ms(100);
+    ok = tx_n - mark == (int)strlen(acks) && memcmp(tx + mark, acks, strlen(acks)) == 0;
+    check(moving && ok, "the same three packets while moving: exactly our two acks (%d bytes)", tx_n - mark);
     check_no_reset();
 }
 
@@ -611,7 +626,11 @@ static void test_move_kick(void)
     int mark = tx_n;
     avr_cycle_count_t t0 = avr->cycle;
     send_str(pkt);
-    run_ms(5000);
+    run_ms(100);
+    avr_cycle_count_t b0 = busy_cycles;
+    run_ms(300); /* mid-move: drive control in every poll, encoder interrupts */
+    moving_cycles_per_ms = (busy_cycles - b0) / 300.0;
+    run_ms(4600);
     int pos = tx_find(mark, ack);
     check(pos == mark && tx_n == mark + (int)strlen(ack), "ack byte-exact and alone: %.*s (packet %.*s)",
           (int)strlen(ack) - 2, ack, (int)strlen(pkt) - 2, pkt);
@@ -745,6 +764,8 @@ static void test_cycles(void)
     run_ms(1000);
     printf("MEASURE idle: %.0f busy cycles per ms (of 16000: %.2f %%)\n", (busy_cycles - b0) / 1000.0,
            (busy_cycles - b0) / 1000.0 / 160.0);
+    printf("MEASURE moving (100 to 400 ms into move 300): %.0f busy cycles per ms (%.2f %%)\n", moving_cycles_per_ms,
+           moving_cycles_per_ms / 160.0);
     char other = robot == '1' ? '2' : '1';
     uint8_t w1[] = {0x00, 0x01, 0x00};
     uint8_t wmax[39];
