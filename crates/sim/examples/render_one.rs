@@ -14,7 +14,10 @@ fn main() {
     std::fs::write(&out, sim::render::encode_png(&rgb, 640, 480).expect("png")).expect("write");
     println!("{truth:?}");
     println!("corners {:?}", r.calibration().pitch.corners_px);
-    for (x, y) in (182usize..200).map(|x| (x, 200usize)) { let i = (y * 640 + x) * 3; println!("bg {x},{y}: {:?}", &r.background()[i..i + 3]); }
+    for (x, y) in (182usize..200).map(|x| (x, 200usize)) {
+        let i = (y * 640 + x) * 3;
+        println!("bg {x},{y}: {:?}", &r.background()[i..i + 3]);
+    }
 }
 #[allow(dead_code)]
 fn dbg() {}

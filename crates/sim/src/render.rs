@@ -250,7 +250,10 @@ pub fn palette_thresholds(p: &RenderParams) -> Vec<(ColourName, HsvRange)> {
         (ColourName::Pink, palette::PINK),
         (ColourName::Green, palette::GREEN),
     ];
-    let hsv: Vec<[f32; 3]> = colours.iter().map(|(_, c)| rgb_to_hsv(adjust(*c, p))).collect();
+    let hsv: Vec<[f32; 3]> = colours
+        .iter()
+        .map(|(_, c)| rgb_to_hsv(adjust(*c, p)))
+        .collect();
     let hue_gap = |a: f32, b: f32| {
         let d = (a - b).abs();
         d.min(180.0 - d)
@@ -332,7 +335,7 @@ impl Renderer {
         let a = geometry.px_to_pitch([w as f64 / 2.0, h as f64 / 2.0]);
         let b = geometry.px_to_pitch([w as f64 / 2.0 + 1.0, h as f64 / 2.0]);
         let mm_per_px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() as f32;
-        let background = render_background(&params, &geometry, mm_per_px);
+        let background = render_background(&params, &map, mm_per_px);
         let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x6e6f_6973_65);
         let noise = if params.noise_sigma > 0.0 {
             let n = Normal::new(0.0f32, params.noise_sigma).expect("finite sigma");
@@ -419,8 +422,12 @@ impl Renderer {
 
     fn robot_truth(&self, r: &crate::scene::SceneRobot) -> RobotTruth {
         let centre = self.geometry.pitch_to_px(r.mm);
-        let odd = self.geometry.pitch_to_px(dot_mm(r.mm, r.heading, ODD_DOT_ANGLE));
-        let a = (-(centre[1] - odd[1])).atan2(centre[0] - odd[0]).to_degrees();
+        let odd = self
+            .geometry
+            .pitch_to_px(dot_mm(r.mm, r.heading, ODD_DOT_ANGLE));
+        let a = (-(centre[1] - odd[1]))
+            .atan2(centre[0] - odd[0])
+            .to_degrees();
         RobotTruth {
             team: r.team,
             role: r.role,
@@ -449,8 +456,12 @@ impl Renderer {
         let y0 = (y0 - 2.0).floor().max(0.0);
         let x1 = (x1 + 2.0).ceil().min(w - 1.0);
         let y1 = (y1 + 2.0).ceil().min(h - 1.0);
-        (x0 <= x1 && y0 <= y1 && x1.is_finite() && y1.is_finite())
-            .then_some((x0 as usize, y0 as usize, x1 as usize, y1 as usize))
+        (x0 <= x1 && y0 <= y1 && x1.is_finite() && y1.is_finite()).then_some((
+            x0 as usize,
+            y0 as usize,
+            x1 as usize,
+            y1 as usize,
+        ))
     }
 
     fn draw_robot(&self, r: &crate::scene::SceneRobot, out: &mut [u8]) {
@@ -490,11 +501,7 @@ impl Renderer {
                 let u = dx * fx + dy * fy;
                 let v = -dx * fy + dy * fx;
                 let o = i * 3;
-                let mut col = [
-                    out[o] as f32,
-                    out[o + 1] as f32,
-                    out[o + 2] as f32,
-                ];
+                let mut col = [out[o] as f32, out[o + 1] as f32, out[o + 2] as f32];
                 let mut any = false;
                 if self.params.draw_chassis {
                     // chassis behind the mouth, arms either side of it
@@ -618,8 +625,11 @@ fn static_colour(p: &RenderParams, q: [f64; 2], line_soft: f64) -> [f32; 3] {
         if hash01(seed ^ 0x55, tx, ty) < 0.12 {
             shade += 18.0; // the odd lighter tile
         }
-        let pile = (hash01(seed ^ 0xAA, (x / 6.0).floor() as i64, (y / 6.0).floor() as i64)
-            - 0.5)
+        let pile = (hash01(
+            seed ^ 0xAA,
+            (x / 6.0).floor() as i64,
+            (y / 6.0).floor() as i64,
+        ) - 0.5)
             * 16.0;
         let mut c = palette::CARPET.map(|v| v + shade + pile);
         // white lines
@@ -649,8 +659,11 @@ fn static_colour(p: &RenderParams, q: [f64; 2], line_soft: f64) -> [f32; 3] {
         }
         return adjust(c, p);
     }
-    let grain = (hash01(seed ^ 0x77, (x / 40.0).floor() as i64, (y / 3.0).floor() as i64)
-        - 0.5)
+    let grain = (hash01(
+        seed ^ 0x77,
+        (x / 40.0).floor() as i64,
+        (y / 3.0).floor() as i64,
+    ) - 0.5)
         * 14.0;
     let out_x = (-x).max(x - l).max(0.0);
     let out_y = (-y).max(y - w).max(0.0);
@@ -673,19 +686,39 @@ fn static_colour(p: &RenderParams, q: [f64; 2], line_soft: f64) -> [f32; 3] {
     adjust(palette::ROOM_FLOOR.map(|v| v + grain * 0.5), p)
 }
 
-fn render_background(p: &RenderParams, g: &Geometry, mm_per_px: f32) -> Vec<u8> {
+fn render_background(p: &RenderParams, map: &[[f32; 2]], mm_per_px: f32) -> Vec<u8> {
     let (w, h) = (p.width as usize, p.height as usize);
     let mut out = Vec::with_capacity(w * h * 3);
     // line edges soft over about one pixel, like the real (slightly blurred) camera
     let soft = mm_per_px as f64 * 1.2;
+    // 2 x 2 supersampling; sub-pixel positions interpolated from the
+    // pixel-centre map (the lens is smooth at this scale)
+    let at = |x: usize, y: usize| {
+        let q = map[y.min(h - 1) * w + x.min(w - 1)];
+        [q[0] as f64, q[1] as f64]
+    };
     for y in 0..h {
         for x in 0..w {
+            let c = at(x, y);
+            let dx = {
+                let (a, b) = (at(x.saturating_sub(1), y), at(x + 1, y));
+                let n = ((x + 1).min(w - 1) - x.saturating_sub(1)).max(1) as f64;
+                [(b[0] - a[0]) / n, (b[1] - a[1]) / n]
+            };
+            let dy = {
+                let (a, b) = (at(x, y.saturating_sub(1)), at(x, y + 1));
+                let n = ((y + 1).min(h - 1) - y.saturating_sub(1)).max(1) as f64;
+                [(b[0] - a[0]) / n, (b[1] - a[1]) / n]
+            };
             let mut acc = [0.0f32; 3];
             for (sx, sy) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
-                let q = g.px_to_pitch([x as f64 + sx, y as f64 + sy]);
-                let c = static_colour(p, q, soft);
+                let q = [
+                    c[0] + sx * dx[0] + sy * dy[0],
+                    c[1] + sx * dx[1] + sy * dy[1],
+                ];
+                let col = static_colour(p, q, soft);
                 for k in 0..3 {
-                    acc[k] += c[k] * 0.25;
+                    acc[k] += col[k] * 0.25;
                 }
             }
             out.extend(acc.map(|v| v.round().clamp(0.0, 255.0) as u8));
