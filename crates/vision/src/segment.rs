@@ -125,41 +125,50 @@ impl Segmenter {
                 Smoothing::Vertical | Smoothing::Binomial3x3 => {
                     let up = &rgb[y.saturating_sub(1) * stride..][..stride];
                     let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
+                    let (u, c, d) = (&up[a..b], &cur[a..b], &down[a..b]);
                     if smoothing == Smoothing::Vertical {
-                        for i in a..b {
-                            self.row_rgb[i] =
-                                ((up[i] as u16 + 2 * cur[i] as u16 + down[i] as u16 + 2) >> 2)
-                                    as u8;
+                        let out = &mut self.row_rgb[a..b];
+                        for (((o, &u), &c), &d) in out.iter_mut().zip(u).zip(c).zip(d) {
+                            *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
                         }
                     } else {
-                        for i in a..b {
-                            self.vert[i] = up[i] as u16 + 2 * cur[i] as u16 + down[i] as u16;
+                        let vert = &mut self.vert[a..b];
+                        for (((o, &u), &c), &d) in vert.iter_mut().zip(u).zip(c).zip(d) {
+                            *o = u as u16 + 2 * c as u16 + d as u16;
                         }
-                        // horizontal neighbours are 3 bytes away; clamp at the
-                        // processed range's ends
-                        let v = &self.vert;
-                        let out = &mut self.row_rgb;
-                        for i in a..(a + 3).min(b) {
-                            let r = if i + 3 < b { v[i + 3] } else { v[i] };
-                            out[i] = ((3 * v[i] + r + 8) >> 4) as u8;
-                        }
-                        if b >= a + 6 {
-                            for i in a + 3..b - 3 {
-                                out[i] = ((v[i - 3] + 2 * v[i] + v[i + 3] + 8) >> 4) as u8;
+                        // horizontal neighbours are 3 bytes away; the ends
+                        // of the processed range repeat their edge pixel
+                        let n = b - a;
+                        let v = &self.vert[a..b];
+                        let out = &mut self.row_rgb[a..b];
+                        if n >= 6 {
+                            let mid = &mut out[3..n - 3];
+                            for ((o, (&l, &m)), &r) in mid
+                                .iter_mut()
+                                .zip(v[..n - 6].iter().zip(&v[3..n - 3]))
+                                .zip(&v[6..])
+                            {
+                                *o = ((l + 2 * m + r + 8) >> 4) as u8;
                             }
-                        }
-                        for i in (b.saturating_sub(3)).max(a + 3)..b {
-                            out[i] = ((v[i - 3] + 3 * v[i] + 8) >> 4) as u8;
+                            for i in 0..3 {
+                                out[i] = ((3 * v[i] + v[i + 3] + 8) >> 4) as u8;
+                                out[n - 3 + i] = ((v[n - 6 + i] + 3 * v[n - 3 + i] + 8) >> 4) as u8;
+                            }
+                        } else {
+                            // a one-pixel range
+                            for i in 0..n {
+                                out[i] = ((4 * v[i] + 8) >> 4) as u8;
+                            }
                         }
                     }
                     &self.row_rgb
                 }
             };
-            let cls = &mut self.row_cls;
-            for (x, px) in (xs..xe).zip(row[a..b].chunks_exact(3)) {
-                cls[x] = lut.classify(px[0], px[1], px[2]);
+            let cls = &mut self.row_cls[xs..xe];
+            for (c, px) in cls.iter_mut().zip(row[a..b].chunks_exact(3)) {
+                *c = lut.classify(px[0], px[1], px[2]);
             }
-            run_length(&cls[xs..xe], xs, y as u16, &mut self.runs);
+            run_length(cls, xs, y as u16, &mut self.runs);
         }
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut blobs = std::mem::take(&mut self.blobs[i]);

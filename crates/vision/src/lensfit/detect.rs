@@ -703,7 +703,7 @@ fn refine_one(img: &GreyImage, p0: [f64; 2], half: i32) -> [f64; 2] {
             }
         }
         let det = a11 * a22 - a12 * a12;
-        if !(det.abs() > 1e-9) {
+        if det.is_nan() || det.abs() <= 1e-9 {
             break;
         }
         let nx = (a22 * b1 - a12 * b2) / det;

@@ -95,7 +95,7 @@ fn project_with(cam: &CameraModel, r: &Mat3, t: [f64; 3], p: [f64; 2]) -> Option
     let xc = r[0][0] * p[0] + r[0][1] * p[1] + t[0];
     let yc = r[1][0] * p[0] + r[1][1] * p[1] + t[1];
     let zc = r[2][0] * p[0] + r[2][1] * p[1] + t[2];
-    if !(zc > 1e-9) {
+    if zc.is_nan() || zc <= 1e-9 {
         return None;
     }
     let (xd, yd) = cam.distort_normalised(xc / zc, yc / zc);
@@ -183,7 +183,7 @@ pub fn homography(obj: &[[f64; 2]], img: &[[f64; 2]]) -> Option<Mat3> {
     } else {
         norm(hm[2])
     };
-    if !(div.abs() > 1e-300) {
+    if div.is_nan() || div.abs() <= 1e-300 {
         return None;
     }
     for row in &mut hm {
@@ -235,7 +235,7 @@ fn zhang_intrinsics(hs: &[Mat3]) -> Option<[f64; 4]> {
     let b = null_vector(&rows, nrows, 6);
     let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
     let den = b11 * b22 - b12 * b12;
-    if !(den.abs() > 1e-300) || b11.abs() < 1e-300 {
+    if den.is_nan() || den.abs() <= 1e-300 || b11.abs() < 1e-300 {
         return None;
     }
     let v0 = (b12 * b13 - b11 * b23) / den;

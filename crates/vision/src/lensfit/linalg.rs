@@ -97,7 +97,7 @@ pub fn cholesky_solve(a: &[f64], n: usize, b: &[f64]) -> Option<Vec<f64>> {
                 s -= l[i * n + k] * l[j * n + k];
             }
             if i == j {
-                if !(s > 0.0) || !s.is_finite() {
+                if s.is_nan() || s <= 0.0 || !s.is_finite() {
                     return None;
                 }
                 l[i * n + i] = s.sqrt();
@@ -179,7 +179,7 @@ pub fn nearest_rotation(m: &Mat3) -> Option<Mat3> {
     let mtm = mat3_mul(&transpose(m), m);
     let flat: Vec<f64> = mtm.iter().flatten().copied().collect();
     let (vals, vecs) = sym_eigen(&flat, 3);
-    if !(vals[0] > 1e-12 * vals[2].max(1e-300)) {
+    if vals[0].is_nan() || vals[0] <= 1e-12 * vals[2].max(1e-300) {
         return None;
     }
     // (M^T M)^(-1/2) = V diag(1/sqrt(s)) V^T; R = M (M^T M)^(-1/2)
@@ -291,7 +291,7 @@ mod tests {
             [0.1, -0.2, 0.3],
             [0.0, 0.0, 0.0],
             [3.0, 0.5, -0.2],
-            [0.0, 3.1415, 0.0],
+            [0.0, 3.1, 0.0],
         ] {
             let r = rodrigues(w);
             assert!((det3(&r) - 1.0).abs() < 1e-9);

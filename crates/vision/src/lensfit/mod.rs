@@ -125,7 +125,7 @@ pub fn calibrate_images(
     if paths.is_empty() {
         return Err(LensfitError::NoImages);
     }
-    let detected: Vec<Result<(usize, usize, Vec<[f64; 2]>), String>> = detect_all(paths, pattern);
+    let detected: Vec<Detection> = detect_all(paths, pattern);
     let mut size: Option<(usize, usize)> = None;
     let mut images = Vec::with_capacity(paths.len());
     let mut used = Vec::new();
