@@ -47,13 +47,25 @@ rustc +nightly --print target-list | grep -qx avr-none ||
     skip "this nightly ($(rustc +nightly -V)) has no avr-none target"
 echo "avr: $(rustc +nightly -V); $(avr-gcc --version | head -1)"
 
-# 3. Build the ELF (release profile: opt-level s, lto, panic abort).
+# 3. Format and lints of the AVR crate (when the nightly has rustfmt / clippy).
+if cargo +nightly fmt --version >/dev/null 2>&1; then
+    (cd "$crate" && cargo +nightly fmt -- --check) || fail "cargo +nightly fmt --check in $crate"
+else
+    echo "avr: no rustfmt in the nightly toolchain, format check skipped"
+fi
+if cargo +nightly clippy --version >/dev/null 2>&1; then
+    (cd "$crate" && timeout 900 cargo +nightly clippy --release -- -D warnings) || fail "cargo +nightly clippy in $crate"
+else
+    echo "avr: no clippy in the nightly toolchain, lint skipped"
+fi
+
+# 4. Build the ELF (release profile: opt-level s, lto, panic abort).
 (cd "$crate" && timeout 900 cargo +nightly build --release) || fail "cargo +nightly build --release"
 elf="$crate/target/avr-none/release/firmware-avr.elf"
 [ -f "$elf" ] || fail "no ELF at $elf"
 avr-size -C --mcu=atmega328p "$elf" || avr-size "$elf"
 
-# 4. Build and run the simavr harness.
+# 5. Build and run the simavr harness.
 mkdir -p "$crate/harness/build"
 cc -O2 -Wall -Wextra -I/usr/include/simavr "$crate/harness/harness.c" \
     -o "$crate/harness/build/harness" -lsimavr -lm || fail "building the simavr harness"

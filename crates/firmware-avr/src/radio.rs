@@ -9,6 +9,7 @@
 //!   to normal operation;
 //! - a command without `OK` within `REPLY_TIMEOUT_MS`: it is counted as failed
 //!   and the next command is sent anyway (so `ATDN` still leaves command mode).
+//!
 //! Either way the firmware then runs; the LED on D13 is lit only when every
 //! step was answered. Bytes received during set-up are discarded, up to a
 //! quiet gap of `QUIET_MS` at its end (so a reply's trailing CR cannot be
