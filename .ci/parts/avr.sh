@@ -64,6 +64,11 @@ fi
 elf="$crate/target/avr-none/release/firmware-avr.elf"
 [ -f "$elf" ] || fail "no ELF at $elf"
 avr-size -C --mcu=atmega328p "$elf" || avr-size "$elf"
+# Flash must leave the Uno's 512-byte optiboot section free (32 768 - 512).
+read -r text data bss < <(avr-size -A "$elf" | awk '$1==".text"{t=$2} $1==".data"{d=$2} $1==".bss"{b=$2} END{print t, d, b}')
+flash=$((text + data))
+echo "avr: flash $flash bytes (limit 32256), static SRAM $((data + bss)) bytes of 2048"
+[ "$flash" -le 32256 ] || fail "flash $flash bytes does not fit beside the bootloader"
 
 # 5. Build and run the simavr harness.
 mkdir -p "$crate/harness/build"
