@@ -39,7 +39,11 @@ fn stream() -> (Vec<u8>, usize) {
             Instruction::Brake(50),
         ],
         &[Instruction::Seq(1), Instruction::Move(-250)],
-        &[Instruction::Spin(-2700), Instruction::Move(800), Instruction::OpenGrabbers],
+        &[
+            Instruction::Spin(-2700),
+            Instruction::Move(800),
+            Instruction::OpenGrabbers,
+        ],
         &[Instruction::Wait(10), Instruction::Kick(300)],
     ];
     let mut out = Vec::new();
