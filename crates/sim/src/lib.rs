@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+pub mod dataset;
 pub mod physics;
 pub mod pitch;
 pub mod render;
