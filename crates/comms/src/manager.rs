@@ -56,6 +56,11 @@ pub struct CommsConfig {
     /// Prepend `seq N` to every program (beyond 2016, wire compatible).
     /// Default `true`; `false` for strict 2016 behaviour.
     pub sequence_numbers: bool,
+    /// First sequence number used for each robot. Default 1. The firmware
+    /// drops a program whose number equals the last one it executed, so a
+    /// process that restarts while the robots keep running should start
+    /// somewhere else (the CLI derives it from the clock).
+    pub first_sequence: u16,
     /// Seed of the back-off RNG. Default 0.
     pub seed: u64,
 }
@@ -66,6 +71,7 @@ impl Default for CommsConfig {
             resend_min: Duration::from_millis(100),
             resend_max: Duration::from_millis(1000),
             sequence_numbers: true,
+            first_sequence: 1,
             seed: 0,
         }
     }
@@ -236,7 +242,7 @@ impl<L: Link> CommsManager<L> {
         let robot = |id| RobotState {
             id,
             pending: None,
-            next_seq: 1,
+            next_seq: config.first_sequence,
             latency: RobotLatency {
                 robot: Some(id),
                 samples: Vec::new(),
@@ -684,6 +690,13 @@ mod tests {
         assert_eq!(a.sequence(), Some(1));
         assert!(b.sequence().unwrap() > 1);
         assert_eq!(&b.instructions()[1..], &[Instruction::Move(300)]);
+        let (mut m, link) = manager(CommsConfig {
+            first_sequence: 40000,
+            ..CommsConfig::default()
+        });
+        m.send(DeviceId::ROBOT_2, &p, MS).unwrap();
+        let c = Program::decode(&payload_of(&link.frames()[0])).unwrap();
+        assert_eq!(c.sequence(), Some(40000));
     }
 
     #[test]

@@ -1,0 +1,236 @@
+//! `touchline radio` end to end through a pseudo-terminal: the binary opens
+//! the pty's slave as its serial port; a fake radio stick on the master side
+//! answers the AT set-up and plays a robot running the real firmware core.
+//! Nothing asserts on durations; generous timeouts only keep a bug from
+//! hanging the run.
+
+#[path = "../../comms/tests/support/fake_stick.rs"]
+mod fake_stick;
+
+use std::process::{Command, Output};
+
+use fake_stick::{FakeStick, FirmwareRobot, StickBehaviour};
+use protocol::{DataRepr, DeviceId};
+
+fn touchline(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_touchline"))
+        .args(args)
+        .output()
+        .expect("run touchline")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn setup_sends_the_at_sequence() {
+    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_1);
+    let stick = FakeStick::start(StickBehaviour::default(), robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let out = touchline(&[
+        "radio",
+        "setup",
+        "--port",
+        &port,
+        "--channel",
+        "60",
+        "--key",
+        "0123456789abcdef0123456789abcdef",
+        "--guard-silence-ms",
+        "10",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("channel 60"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert_eq!(
+        *stick.commands.lock().unwrap(),
+        vec![
+            "~~~",
+            "ATEE1",
+            "ATAC",
+            "ATEK0123456789abcdef0123456789abcdef",
+            "ATID6810",
+            "ATCN60",
+            "ATAC",
+            "ATWR",
+            "ATDN"
+        ]
+    );
+}
+
+#[test]
+fn setup_names_the_command_a_silent_stick_stopped_at() {
+    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_1);
+    let behaviour = StickBehaviour {
+        guard: "+++".into(),
+        answer: 3, // guard, ATEE1, ATAC
+        ..StickBehaviour::default()
+    };
+    let stick = FakeStick::start(behaviour, robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let out = touchline(&[
+        "radio",
+        "setup",
+        "--port",
+        &port,
+        "--channel",
+        "67",
+        "--guard",
+        "+++",
+        "--guard-silence-ms",
+        "10",
+        "--timeout-ms",
+        "300",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("did not answer ATEK<key>"), "{err}");
+    assert!(!err.contains("00000000000000000000000000000000"), "{err}");
+}
+
+#[test]
+fn send_waits_for_the_firmware_robots_ack() {
+    let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let behaviour = StickBehaviour {
+        data_mode: true,
+        ..StickBehaviour::default()
+    };
+    let stick = FakeStick::start(behaviour, robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let out = touchline(&[
+        "radio",
+        "send",
+        "--port",
+        &port,
+        "--robot",
+        "2",
+        "spin 900; move 300",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.starts_with("robot 2 acked 2c"), "{stdout}");
+    assert!(stdout.contains(" ms, 0 resends"), "{stdout}");
+    let log = log.lock().unwrap();
+    assert_eq!(log.programs, 1);
+    // 0x09: the low-level spin, 900 arc-minutes.
+    assert_eq!(log.commands.first(), Some(&(0x09, 900)));
+}
+
+#[test]
+fn send_refuses_bad_input_clearly() {
+    let out = touchline(&[
+        "radio",
+        "send",
+        "--port",
+        "/dev/null",
+        "--robot",
+        "3",
+        "spin 900",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--robot must be 1 or 2"));
+    let out = touchline(&[
+        "radio",
+        "send",
+        "--port",
+        "/dev/null",
+        "--robot",
+        "1",
+        "spin 900; jump 3",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("jump"), "{}", text(&out.stderr));
+    let out = touchline(&[
+        "radio",
+        "send",
+        "--port",
+        "/nonexistent/stick",
+        "--robot",
+        "1",
+        "spin 900",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("/nonexistent/stick"));
+}
+
+#[test]
+fn send_without_a_robot_gives_up_with_the_resend_count() {
+    // A stick in data mode with nobody on the air: robot 1 never answers
+    // (the firmware robot behind it is robot 2).
+    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let behaviour = StickBehaviour {
+        data_mode: true,
+        ..StickBehaviour::default()
+    };
+    let stick = FakeStick::start(behaviour, robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let out = touchline(&[
+        "radio",
+        "send",
+        "--port",
+        &port,
+        "--robot",
+        "1",
+        "move 10",
+        "--timeout-ms",
+        "600",
+        "--resend-min-ms",
+        "100",
+        "--resend-max-ms",
+        "150",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("no ack from robot 1 within 600 ms"), "{err}");
+    assert!(err.contains("resends of 1c"), "{err}");
+}
+
+#[test]
+fn listen_prints_decoded_traffic() {
+    let mut greeting = Vec::new();
+    let mut line = [0u8; 64];
+    let debug = DataRepr {
+        target: DeviceId::DEBUG,
+        source: DeviceId::ROBOT_2,
+        payload: b"hello",
+    };
+    let n = debug.emit(&mut line).unwrap();
+    greeting.extend_from_slice(&line[..n]);
+    let program = DataRepr {
+        target: DeviceId::ROBOT_1,
+        source: DeviceId::COMPUTER,
+        payload: &[0x03, 0x84, 0x03],
+    };
+    let n = program.emit(&mut line).unwrap();
+    greeting.extend_from_slice(&line[..n]);
+    greeting.extend_from_slice(b"c$La\r\n2cXXXX\r\n");
+    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let behaviour = StickBehaviour {
+        data_mode: true,
+        greeting,
+        ..StickBehaviour::default()
+    };
+    let stick = FakeStick::start(behaviour, robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let out = touchline(&["radio", "listen", "--port", &port, "--for-ms", "1500"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let lines: Vec<serde_json::Value> = text(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert_eq!(lines[0]["kind"], "data");
+    assert_eq!(lines[0]["target"], "d");
+    assert_eq!(lines[0]["source"], "2");
+    assert_eq!(lines[0]["text"], "hello");
+    assert_eq!(lines[1]["program"], "spin 900");
+    assert_eq!(lines[1]["data_hex"], "038403");
+    assert_eq!(lines[2]["kind"], "ack");
+    assert_eq!(lines[2]["checksum"], "La");
+    assert_eq!(lines[3]["kind"], "malformed");
+    assert!(lines[3]["error"].as_str().unwrap().contains("checksum"));
+}
