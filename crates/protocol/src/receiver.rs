@@ -89,7 +89,7 @@ impl ReceiverStats {
 #[derive(Clone, Debug)]
 pub struct Receiver<const N: usize> {
     buf: [u8; N],
-    len: u8,
+    len: usize,
     overflowed: bool,
     filter: AddressFilter,
     stats: ReceiverStats,
@@ -98,8 +98,6 @@ pub struct Receiver<const N: usize> {
 impl<const N: usize> Receiver<N> {
     /// A receiver passing frames whose target `filter` accepts.
     pub const fn new(filter: AddressFilter) -> Self {
-        // `len` is a u8: the radio's frames are short, and the robot's RAM
-        // is scarce. Larger N still works, the excess is just never used.
         Receiver {
             buf: [0; N],
             len: 0,
@@ -120,7 +118,7 @@ impl<const N: usize> Receiver<N> {
 
     /// The usable capacity: the longest line, line end included.
     pub const fn capacity() -> usize {
-        if N > 255 { 255 } else { N }
+        N
     }
 
     /// Counters so far.
@@ -143,17 +141,17 @@ impl<const N: usize> Receiver<N> {
                 return None;
             }
             // Room must remain for the '\n' itself.
-            if usize::from(self.len) + 1 >= Self::capacity() {
+            if self.len + 1 >= N {
                 self.overflowed = true;
                 return None;
             }
-            if let Some(slot) = self.buf.get_mut(usize::from(self.len)) {
+            if let Some(slot) = self.buf.get_mut(self.len) {
                 *slot = byte;
                 self.len += 1;
             }
             return None;
         }
-        let len = usize::from(self.len);
+        let len = self.len;
         let overflowed = self.overflowed;
         self.reset();
         if overflowed {
@@ -242,6 +240,15 @@ mod tests {
         assert_eq!(rx.stats().overlong, 1);
         // And the receiver is in sync again.
         let n = frame(&[7; 3], &mut line);
+        assert_eq!(feed(&mut rx, &line[..n]), (1, None));
+    }
+
+    #[test]
+    fn large_receivers_take_long_frames() {
+        let mut rx = Receiver::<400>::new(AddressFilter::only(DeviceId::ROBOT_2));
+        let mut line = [0u8; 400];
+        let n = frame(&[1; 280], &mut line);
+        assert!(n > 255);
         assert_eq!(feed(&mut rx, &line[..n]), (1, None));
     }
 
