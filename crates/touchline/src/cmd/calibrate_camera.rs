@@ -38,8 +38,14 @@ fn parse_pattern(s: &str) -> Result<PatternSize, String> {
     let (a, b) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("`{s}`: expected COLSxROWS, e.g. 8x5"))?;
-    let cols: usize = a.trim().parse().map_err(|_| format!("`{s}`: bad column count"))?;
-    let rows: usize = b.trim().parse().map_err(|_| format!("`{s}`: bad row count"))?;
+    let cols: usize = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: bad column count"))?;
+    let rows: usize = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: bad row count"))?;
     if rows < 2 || cols < 3 || cols < rows || cols > 64 {
         return Err(format!(
             "`{s}`: need 3..64 inner corners on the long side (given first) and at least 2 on the short"
