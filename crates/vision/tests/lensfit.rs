@@ -5,8 +5,7 @@ use std::path::{Path, PathBuf};
 
 use vision::CameraModel;
 use vision::lensfit::{
-    self, FitOptions, GreyImage, PatternSize, Pose, board_points, calibrate, find_chessboard,
-    project,
+    FitOptions, GreyImage, PatternSize, Pose, board_points, calibrate, find_chessboard, project,
 };
 
 const PATTERN: PatternSize = PatternSize::BOARD_9X6;
@@ -217,300 +216,308 @@ fn worst_plane_difference(
         .fold(0.0, f64::max)
 }
 
-#[test]
-fn synthetic_board_is_detected_in_order_and_sub_pixel() {
-    let cam = camera_2016();
-    let object = board_points(PATTERN, 1.0);
-    // some of the views, and the board turned in its plane by 90, 180 and
-    // 270 degrees: the order must follow the board, not the image
-    let mut poses: Vec<Pose> = synthetic_poses().into_iter().take(4).collect();
-    for (deg, t) in [
-        (90.0, [2.0, -4.0, 26.0]),
-        (180.0, [4.0, 2.0, 26.0]),
-        (270.0, [-2.0, 4.0, 26.0]),
-    ] {
-        poses.push(Pose {
-            rvec: rot([0.1, 0.0, 1.0], deg),
-            tvec: t,
-        });
-    }
-    for (k, pose) in poses.iter().enumerate() {
-        let img = render(&cam, pose, 640, 480);
-        let found = find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"));
-        assert_eq!(found.len(), 40);
-        let mut worst = 0.0f64;
-        for (p, o) in found.iter().zip(&object) {
-            let truth = project(&cam, pose, *o).unwrap();
-            worst = worst.max((p[0] - truth[0]).hypot(p[1] - truth[1]));
-        }
-        assert!(worst < 0.25, "view {k}: worst corner error {worst:.3} px");
-    }
-}
+/// In a module named `lensfit` so that `cargo test -p vision lensfit` runs
+/// them.
+mod lensfit {
+    use super::*;
 
-#[test]
-fn synthetic_fit_recovers_the_camera() {
-    let cam = camera_2016();
-    let object = board_points(PATTERN, 1.0);
-    let poses = synthetic_poses();
-    let views: Vec<Vec<[f64; 2]>> = poses
-        .iter()
-        .enumerate()
-        .map(|(k, pose)| {
+    #[test]
+    fn synthetic_board_is_detected_in_order_and_sub_pixel() {
+        let cam = camera_2016();
+        let object = board_points(PATTERN, 1.0);
+        // some of the views, and the board turned in its plane by 90, 180 and
+        // 270 degrees: the order must follow the board, not the image
+        let mut poses: Vec<Pose> = synthetic_poses().into_iter().take(4).collect();
+        for (deg, t) in [
+            (90.0, [2.0, -4.0, 26.0]),
+            (180.0, [4.0, 2.0, 26.0]),
+            (270.0, [-2.0, 4.0, 26.0]),
+        ] {
+            poses.push(Pose {
+                rvec: rot([0.1, 0.0, 1.0], deg),
+                tvec: t,
+            });
+        }
+        for (k, pose) in poses.iter().enumerate() {
             let img = render(&cam, pose, 640, 480);
-            find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"))
-        })
-        .collect();
-    let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
-    let c = fit.camera;
-    eprintln!("synthetic fit: {c:?} rms {:.4}", fit.rms);
-    assert!(fit.rms < 0.15, "rms {}", fit.rms);
-    assert!((c.fx - cam.fx).abs() < 0.01 * cam.fx, "fx {}", c.fx);
-    assert!((c.fy - cam.fy).abs() < 0.01 * cam.fy, "fy {}", c.fy);
-    assert!((c.cx - cam.cx).abs() < 3.0, "cx {}", c.cx);
-    assert!((c.cy - cam.cy).abs() < 3.0, "cy {}", c.cy);
-    assert!((c.k1 - cam.k1).abs() < 0.02, "k1 {}", c.k1);
-    // the model as a whole, over the part of the image the views cover
-    let worst = worst_plane_difference(&cam, &c, 80..=560, 60..=420);
-    eprintln!("worst plane difference {worst:.3} px");
-    assert!(
-        worst < 0.5,
-        "positions on a plane differ by up to {worst:.2} px"
-    );
-}
-
-#[test]
-fn fit_on_exact_points_is_exact() {
-    // no detection in the loop: the fit alone must reach the true model
-    let cam = camera_2016();
-    let object = board_points(PATTERN, 1.0);
-    let views: Vec<Vec<[f64; 2]>> = synthetic_poses()
-        .iter()
-        .map(|p| {
-            object
-                .iter()
-                .map(|o| project(&cam, p, *o).unwrap())
-                .collect()
-        })
-        .collect();
-    let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
-    let c = fit.camera;
-    assert!(fit.rms < 1e-6, "rms {}", fit.rms);
-    for (a, b) in [
-        (c.fx, cam.fx),
-        (c.fy, cam.fy),
-        (c.cx, cam.cx),
-        (c.cy, cam.cy),
-        (c.k1, cam.k1),
-        (c.k2, cam.k2),
-        (c.p1, cam.p1),
-        (c.p2, cam.p2),
-        (c.k3, cam.k3),
-    ] {
-        assert!((a - b).abs() < 1e-4 * b.abs().max(1.0), "{a} vs {b}");
-    }
-}
-
-#[test]
-fn blank_and_partial_images_report_no_board() {
-    let blank = GreyImage {
-        width: 640,
-        height: 480,
-        data: vec![128.0; 640 * 480],
-    };
-    let e = find_chessboard(&blank, PATTERN).unwrap_err();
-    assert!(e.to_string().contains("no chessboard"), "{e}");
-    // a board with two of its corner columns off the image
-    let cam = camera_2016();
-    let pose = Pose {
-        rvec: [0.0, 0.0, 0.0],
-        tvec: [-24.0, -3.0, 26.0],
-    };
-    let object = board_points(PATTERN, 1.0);
-    let outside = object
-        .iter()
-        .filter(|o| project(&cam, &pose, **o).unwrap()[0] < 0.0)
-        .count();
-    assert!(
-        (5..40).contains(&outside),
-        "{outside} corners outside the image"
-    );
-    let img = render(&cam, &pose, 640, 480);
-    let e = find_chessboard(&img, PATTERN).unwrap_err();
-    assert!(e.to_string().contains("no chessboard"), "{e}");
-}
-
-#[test]
-fn too_few_views_is_an_error() {
-    let object = board_points(PATTERN, 1.0);
-    let e = calibrate(
-        &object,
-        &[object.clone(), object.clone()],
-        640,
-        480,
-        &FitOptions::default(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("at least 3"), "{e}");
-}
-
-#[test]
-fn real_frames_detect_and_fit() {
-    let files = chessboard_files();
-    assert!(files.len() >= 40, "{} chessboard images", files.len());
-    let t = std::time::Instant::now();
-    let cal = lensfit::calibrate_images(&files, PATTERN, &FitOptions::default()).unwrap();
-    let elapsed = t.elapsed();
-    for im in &cal.images {
-        if let Err(e) = &im.corners {
-            eprintln!("skipped {}: {e}", im.path.display());
+            let found = find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"));
+            assert_eq!(found.len(), 40);
+            let mut worst = 0.0f64;
+            for (p, o) in found.iter().zip(&object) {
+                let truth = project(&cam, pose, *o).unwrap();
+                worst = worst.max((p[0] - truth[0]).hypot(p[1] - truth[1]));
+            }
+            assert!(worst < 0.25, "view {k}: worst corner error {worst:.3} px");
         }
     }
-    let c = cal.fit.camera;
-    let worst_view = cal.fit.per_view_rms.iter().copied().fold(0.0, f64::max);
-    let old = camera_2016();
-    let plane = worst_plane_difference(&old, &c, 20..=620, 20..=460);
-    eprintln!(
-        "real frames: {}/{} boards, rms {:.4} px (worst view {worst_view:.3}), {c:?}, {elapsed:.2?}; \
-         vs 2016: plane positions differ by up to {plane:.2} px",
-        cal.used.len(),
-        files.len(),
-        cal.fit.rms,
-    );
-    // every sample frame has its board found
-    assert_eq!(cal.used.len(), files.len());
-    assert!(cal.fit.rms < 0.3, "rms {}", cal.fit.rms);
-    assert!(worst_view < 0.4, "worst view rms {worst_view}");
-    // a sane model, near the 2016 team's fit of (we think) the same frames
-    assert!((c.fx / old.fx - 1.0).abs() < 0.08, "fx {}", c.fx);
-    assert!((c.fy / old.fy - 1.0).abs() < 0.08, "fy {}", c.fy);
-    assert!(
-        ((c.fy / c.fx) - (old.fy / old.fx)).abs() < 0.005,
-        "aspect {}",
-        c.fy / c.fx
-    );
-    assert!(
-        (c.cx - old.cx).abs() < 4.0 && (c.cy - old.cy).abs() < 4.0,
-        "{c:?}"
-    );
-    assert!(
-        (c.k1 - old.k1).abs() < 0.03 && (c.k2 - old.k2).abs() < 0.03,
-        "{c:?}"
-    );
-    assert!(
-        plane < 2.0,
-        "positions on the pitch plane differ from the 2016 model's by {plane:.2} px"
-    );
 
-    // The views all lie on (nearly) one plane seen almost square on, so the
-    // focal length is weakly determined: held at the 2016 value the fit is
-    // almost as good.
-    let views: Vec<Vec<[f64; 2]>> = cal
-        .images
-        .iter()
-        .filter_map(|i| i.corners.clone().ok())
-        .collect();
-    let mut held = FitOptions {
-        initial: Some(old),
-        ..FitOptions::default()
-    };
-    held.fixed[0] = true;
-    held.fixed[1] = true;
-    let fit_held = calibrate(&board_points(PATTERN, 1.0), &views, 640, 480, &held).unwrap();
-    eprintln!(
-        "fx, fy held at the 2016 values: rms {:.5} px, {:?}",
-        fit_held.rms, fit_held.camera
-    );
-    assert!(
-        fit_held.rms >= cal.fit.rms - 1e-6,
-        "the free fit is not the optimum"
-    );
-    assert!(fit_held.rms < cal.fit.rms + 0.002);
-}
-
-#[test]
-fn camera_section_is_written_keeping_the_rest() {
-    let dir = std::env::temp_dir().join(format!("lensfit-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cam = vision::calibration::CameraConfig {
-        width: 640,
-        height: 480,
-        fx: 452.80519,
-        fy: 463.87,
-        cx: 336.15,
-        cy: 244.92,
-        distortion: [-0.17, 0.045, 0.0034, -0.0011, -0.0025],
-    };
-    // missing file: created
-    let fresh = dir.join("fresh.toml");
-    let _ = std::fs::remove_file(&fresh);
-    lensfit::write_camera_section(&fresh, &cam).unwrap();
-    let back = vision::Calibration::load(&fresh).unwrap();
-    assert!((back.camera.fx - 452.8052).abs() < 1e-9 && back.camera.distortion[0] == -0.17);
-    // existing file: other sections and keys kept
-    let kept = dir.join("kept.toml");
-    std::fs::write(
-        &kept,
-        "[camera]\nnote = \"lab\"\nfx = 1.0\n\n[plate]\nheading_offset_deg = 38\n\n[colours.red]\nmin = [170, 100, 80]\nmax = [190, 255, 255]\n\n[mine]\nx = 3\n",
-    )
-    .unwrap();
-    lensfit::write_camera_section(&kept, &cam).unwrap();
-    let text = std::fs::read_to_string(&kept).unwrap();
-    let table: toml::Table = text.parse().unwrap();
-    assert_eq!(table["camera"]["note"].as_str(), Some("lab"));
-    assert_eq!(table["mine"]["x"].as_integer(), Some(3));
-    let back = vision::Calibration::load(&kept).unwrap();
-    assert_eq!(back.plate.heading_offset_deg, 38.0);
-    assert_eq!(back.colour(vision::ColourName::Red).min, [170, 100, 80]);
-    assert_eq!((back.camera.width, back.camera.cy), (640, 244.92));
-    // bad files: error, untouched
-    for (name, bad) in [
-        ("bad.toml", "[camera\nfx = 3"),
-        ("notable.toml", "camera = 5\n"),
-        ("invalid.toml", "[camera]\nfx = -1.0\n"),
-    ] {
-        let p = dir.join(name);
-        std::fs::write(&p, bad).unwrap();
-        let e = lensfit::write_camera_section(&p, &cam).unwrap_err();
-        assert!(e.to_string().contains(name), "{e}");
-        assert_eq!(std::fs::read_to_string(&p).unwrap(), bad);
+    #[test]
+    fn synthetic_fit_recovers_the_camera() {
+        let cam = camera_2016();
+        let object = board_points(PATTERN, 1.0);
+        let poses = synthetic_poses();
+        let views: Vec<Vec<[f64; 2]>> = poses
+            .iter()
+            .enumerate()
+            .map(|(k, pose)| {
+                let img = render(&cam, pose, 640, 480);
+                find_chessboard(&img, PATTERN).unwrap_or_else(|e| panic!("view {k}: {e}"))
+            })
+            .collect();
+        let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
+        let c = fit.camera;
+        eprintln!("synthetic fit: {c:?} rms {:.4}", fit.rms);
+        assert!(fit.rms < 0.15, "rms {}", fit.rms);
+        assert!((c.fx - cam.fx).abs() < 0.01 * cam.fx, "fx {}", c.fx);
+        assert!((c.fy - cam.fy).abs() < 0.01 * cam.fy, "fy {}", c.fy);
+        assert!((c.cx - cam.cx).abs() < 3.0, "cx {}", c.cx);
+        assert!((c.cy - cam.cy).abs() < 3.0, "cy {}", c.cy);
+        assert!((c.k1 - cam.k1).abs() < 0.02, "k1 {}", c.k1);
+        // the model as a whole, over the part of the image the views cover
+        let worst = worst_plane_difference(&cam, &c, 80..=560, 60..=420);
+        eprintln!("worst plane difference {worst:.3} px");
+        assert!(
+            worst < 0.5,
+            "positions on a plane differ by up to {worst:.2} px"
+        );
     }
-    let _ = std::fs::remove_dir_all(&dir);
-}
 
-#[test]
-fn image_errors_are_reported_per_image() {
-    let dir = std::env::temp_dir().join(format!("lensfit-img-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let junk = dir.join("junk.png");
-    std::fs::write(&junk, b"not a png").unwrap();
-    let missing = dir.join("missing.png");
-    let board = chessboard_files()[0].clone();
-    let e = lensfit::calibrate_images(&[], PATTERN, &FitOptions::default()).unwrap_err();
-    assert!(e.to_string().contains("no images"), "{e}");
-    let e = lensfit::calibrate_images(
-        &[junk.clone(), missing.clone(), board],
-        PATTERN,
-        &FitOptions::default(),
-    )
-    .unwrap_err();
-    let lensfit::LensfitError::TooFewBoards { found, images, .. } = e else {
-        panic!("{e}");
-    };
-    assert_eq!(found, 1);
-    assert!(
-        images[0]
-            .corners
-            .as_ref()
-            .unwrap_err()
-            .contains("unreadable")
-    );
-    assert!(
-        images[1]
-            .corners
-            .as_ref()
-            .unwrap_err()
-            .contains("unreadable")
-    );
-    assert!(images[2].corners.is_ok());
-    let _ = std::fs::remove_dir_all(&dir);
+    #[test]
+    fn fit_on_exact_points_is_exact() {
+        // no detection in the loop: the fit alone must reach the true model
+        let cam = camera_2016();
+        let object = board_points(PATTERN, 1.0);
+        let views: Vec<Vec<[f64; 2]>> = synthetic_poses()
+            .iter()
+            .map(|p| {
+                object
+                    .iter()
+                    .map(|o| project(&cam, p, *o).unwrap())
+                    .collect()
+            })
+            .collect();
+        let fit = calibrate(&object, &views, 640, 480, &FitOptions::default()).unwrap();
+        let c = fit.camera;
+        assert!(fit.rms < 1e-6, "rms {}", fit.rms);
+        for (a, b) in [
+            (c.fx, cam.fx),
+            (c.fy, cam.fy),
+            (c.cx, cam.cx),
+            (c.cy, cam.cy),
+            (c.k1, cam.k1),
+            (c.k2, cam.k2),
+            (c.p1, cam.p1),
+            (c.p2, cam.p2),
+            (c.k3, cam.k3),
+        ] {
+            assert!((a - b).abs() < 1e-4 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn blank_and_partial_images_report_no_board() {
+        let blank = GreyImage {
+            width: 640,
+            height: 480,
+            data: vec![128.0; 640 * 480],
+        };
+        let e = find_chessboard(&blank, PATTERN).unwrap_err();
+        assert!(e.to_string().contains("no chessboard"), "{e}");
+        // a board with two of its corner columns off the image
+        let cam = camera_2016();
+        let pose = Pose {
+            rvec: [0.0, 0.0, 0.0],
+            tvec: [-24.0, -3.0, 26.0],
+        };
+        let object = board_points(PATTERN, 1.0);
+        let outside = object
+            .iter()
+            .filter(|o| project(&cam, &pose, **o).unwrap()[0] < 0.0)
+            .count();
+        assert!(
+            (5..40).contains(&outside),
+            "{outside} corners outside the image"
+        );
+        let img = render(&cam, &pose, 640, 480);
+        let e = find_chessboard(&img, PATTERN).unwrap_err();
+        assert!(e.to_string().contains("no chessboard"), "{e}");
+    }
+
+    #[test]
+    fn too_few_views_is_an_error() {
+        let object = board_points(PATTERN, 1.0);
+        let e = calibrate(
+            &object,
+            &[object.clone(), object.clone()],
+            640,
+            480,
+            &FitOptions::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("at least 3"), "{e}");
+    }
+
+    #[test]
+    fn real_frames_detect_and_fit() {
+        let files = chessboard_files();
+        assert!(files.len() >= 40, "{} chessboard images", files.len());
+        let t = std::time::Instant::now();
+        let cal =
+            vision::lensfit::calibrate_images(&files, PATTERN, &FitOptions::default()).unwrap();
+        let elapsed = t.elapsed();
+        for im in &cal.images {
+            if let Err(e) = &im.corners {
+                eprintln!("skipped {}: {e}", im.path.display());
+            }
+        }
+        let c = cal.fit.camera;
+        let worst_view = cal.fit.per_view_rms.iter().copied().fold(0.0, f64::max);
+        let old = camera_2016();
+        let plane = worst_plane_difference(&old, &c, 20..=620, 20..=460);
+        eprintln!(
+            "real frames: {}/{} boards, rms {:.4} px (worst view {worst_view:.3}), {c:?}, {elapsed:.2?}; \
+             vs 2016: plane positions differ by up to {plane:.2} px",
+            cal.used.len(),
+            files.len(),
+            cal.fit.rms,
+        );
+        // every sample frame has its board found
+        assert_eq!(cal.used.len(), files.len());
+        assert!(cal.fit.rms < 0.3, "rms {}", cal.fit.rms);
+        assert!(worst_view < 0.4, "worst view rms {worst_view}");
+        // a sane model, near the 2016 team's fit of (we think) the same frames
+        assert!((c.fx / old.fx - 1.0).abs() < 0.08, "fx {}", c.fx);
+        assert!((c.fy / old.fy - 1.0).abs() < 0.08, "fy {}", c.fy);
+        assert!(
+            ((c.fy / c.fx) - (old.fy / old.fx)).abs() < 0.005,
+            "aspect {}",
+            c.fy / c.fx
+        );
+        assert!(
+            (c.cx - old.cx).abs() < 4.0 && (c.cy - old.cy).abs() < 4.0,
+            "{c:?}"
+        );
+        assert!(
+            (c.k1 - old.k1).abs() < 0.03 && (c.k2 - old.k2).abs() < 0.03,
+            "{c:?}"
+        );
+        assert!(
+            plane < 2.0,
+            "positions on the pitch plane differ from the 2016 model's by {plane:.2} px"
+        );
+
+        // The views all lie on (nearly) one plane seen almost square on, so the
+        // focal length is weakly determined: held at the 2016 value the fit is
+        // almost as good.
+        let views: Vec<Vec<[f64; 2]>> = cal
+            .images
+            .iter()
+            .filter_map(|i| i.corners.clone().ok())
+            .collect();
+        let mut held = FitOptions {
+            initial: Some(old),
+            ..FitOptions::default()
+        };
+        held.fixed[0] = true;
+        held.fixed[1] = true;
+        let fit_held = calibrate(&board_points(PATTERN, 1.0), &views, 640, 480, &held).unwrap();
+        eprintln!(
+            "fx, fy held at the 2016 values: rms {:.5} px, {:?}",
+            fit_held.rms, fit_held.camera
+        );
+        assert!(
+            fit_held.rms >= cal.fit.rms - 1e-6,
+            "the free fit is not the optimum"
+        );
+        assert!(fit_held.rms < cal.fit.rms + 0.002);
+    }
+
+    #[test]
+    fn camera_section_is_written_keeping_the_rest() {
+        let dir = std::env::temp_dir().join(format!("lensfit-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cam = vision::calibration::CameraConfig {
+            width: 640,
+            height: 480,
+            fx: 452.80519,
+            fy: 463.87,
+            cx: 336.15,
+            cy: 244.92,
+            distortion: [-0.17, 0.045, 0.0034, -0.0011, -0.0025],
+        };
+        // missing file: created
+        let fresh = dir.join("fresh.toml");
+        let _ = std::fs::remove_file(&fresh);
+        vision::lensfit::write_camera_section(&fresh, &cam).unwrap();
+        let back = vision::Calibration::load(&fresh).unwrap();
+        assert!((back.camera.fx - 452.8052).abs() < 1e-9 && back.camera.distortion[0] == -0.17);
+        // existing file: other sections and keys kept
+        let kept = dir.join("kept.toml");
+        std::fs::write(
+            &kept,
+            "[camera]\nnote = \"lab\"\nfx = 1.0\n\n[plate]\nheading_offset_deg = 38\n\n[colours.red]\nmin = [170, 100, 80]\nmax = [190, 255, 255]\n\n[mine]\nx = 3\n",
+        )
+        .unwrap();
+        vision::lensfit::write_camera_section(&kept, &cam).unwrap();
+        let text = std::fs::read_to_string(&kept).unwrap();
+        let table: toml::Table = text.parse().unwrap();
+        assert_eq!(table["camera"]["note"].as_str(), Some("lab"));
+        assert_eq!(table["mine"]["x"].as_integer(), Some(3));
+        let back = vision::Calibration::load(&kept).unwrap();
+        assert_eq!(back.plate.heading_offset_deg, 38.0);
+        assert_eq!(back.colour(vision::ColourName::Red).min, [170, 100, 80]);
+        assert_eq!((back.camera.width, back.camera.cy), (640, 244.92));
+        // bad files: error, untouched
+        for (name, bad) in [
+            ("bad.toml", "[camera\nfx = 3"),
+            ("notable.toml", "camera = 5\n"),
+            ("invalid.toml", "[camera]\nfx = -1.0\n"),
+        ] {
+            let p = dir.join(name);
+            std::fs::write(&p, bad).unwrap();
+            let e = vision::lensfit::write_camera_section(&p, &cam).unwrap_err();
+            assert!(e.to_string().contains(name), "{e}");
+            assert_eq!(std::fs::read_to_string(&p).unwrap(), bad);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn image_errors_are_reported_per_image() {
+        let dir = std::env::temp_dir().join(format!("lensfit-img-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let junk = dir.join("junk.png");
+        std::fs::write(&junk, b"not a png").unwrap();
+        let missing = dir.join("missing.png");
+        let board = chessboard_files()[0].clone();
+        let e =
+            vision::lensfit::calibrate_images(&[], PATTERN, &FitOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("no images"), "{e}");
+        let e = vision::lensfit::calibrate_images(
+            &[junk.clone(), missing.clone(), board],
+            PATTERN,
+            &FitOptions::default(),
+        )
+        .unwrap_err();
+        let vision::lensfit::LensfitError::TooFewBoards { found, images, .. } = e else {
+            panic!("{e}");
+        };
+        assert_eq!(found, 1);
+        assert!(
+            images[0]
+                .corners
+                .as_ref()
+                .unwrap_err()
+                .contains("unreadable")
+        );
+        assert!(
+            images[1]
+                .corners
+                .as_ref()
+                .unwrap_err()
+                .contains("unreadable")
+        );
+        assert!(images[2].corners.is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
