@@ -451,6 +451,34 @@ static int p_grab_any(const pins_t *p) { return p->grab != 0; }
 
 static void check_no_reset(void);
 
+/* The n-th (0-based) boot report "d<robot><base64 of 3 bytes><checksum>\r\n"
+ * in what the AVR sent: checks its framing and checksum, returns its payload
+ * in out[3]; 0 if there is no such valid frame. */
+static int boot_report(int nth, uint8_t out[3])
+{
+    for (int i = 0; i + 10 <= tx_n; i++) {
+        if (tx[i] != 'd' || tx[i + 1] != (uint8_t)robot || tx[i + 8] != '\r' || tx[i + 9] != '\n')
+            continue;
+        if (nth-- > 0)
+            continue;
+        char body[7], ck[3];
+        memcpy(body, tx + i, 6);
+        body[6] = 0;
+        checksum(body, ck);
+        if (tx[i + 6] != (uint8_t)ck[0] || tx[i + 7] != (uint8_t)ck[1])
+            return 0;
+        int v[4];
+        for (int k = 0; k < 4; k++)
+            if ((v[k] = b64val(body[2 + k])) < 0)
+                return 0;
+        out[0] = (uint8_t)(v[0] << 2 | v[1] >> 4);
+        out[1] = (uint8_t)(v[1] << 4 | v[2] >> 2);
+        out[2] = (uint8_t)(v[2] << 6 | v[3]);
+        return 1;
+    }
+    return 0;
+}
+
 static void test_radio_setup(void)
 {
     printf("\n# radio set-up, radio answering\n");
@@ -467,6 +495,11 @@ static void test_radio_setup(void)
         printf("\n");
     }
     check(cur.led == 1, "LED (D13) lit: every set-up step answered");
+    uint8_t rep[3] = {0};
+    int have = boot_report(0, rep);
+    check(have && rep[0] == 'B' && rep[2] == 0x80 && !(rep[1] & 0x08),
+          "boot report to d: framed, checksum ok, 'B', reset flags %02x (no watchdog), set-up %02x (answered, 0 failed)",
+          rep[1], rep[2]);
     check(cur.left == 0 && cur.right == 0 && !cur.kick && cur.grab == 0, "actuators off after boot");
     check_no_reset();
 }
@@ -514,6 +547,11 @@ static void test_watchdog(void)
     int n = guards_sent();
     check(resets == 1 && n == 2, "the chip was reset once and the firmware booted again (radio set-up sent %d times)",
           n);
+    run_ms(1000); /* past the second set-up (the radio model answers only the first) */
+    uint8_t rep[3] = {0};
+    int have = boot_report(1, rep);
+    check(have && rep[0] == 'B' && (rep[1] & 0x08), "second boot report gives the watchdog as reset cause (flags %02x)",
+          rep[1]);
 }
 
 /* Back-to-back packets at full line rate: the longest program for us is
@@ -598,10 +636,13 @@ static void test_radio_silent(void)
     printf("\n# radio set-up, no radio answering\n");
     boot(elf_path, 0);
     run_ms(1000);
-    check(strcmp(radio_log, "~~~") == 0, "only the guard was sent before its timeout (sent %d bytes)",
-          (int)strlen(radio_log));
+    check(strcmp(radio_log, "~~~") == 0 && tx_n == 3, "only the guard was sent before its timeout (sent %d bytes)",
+          tx_n);
     run_ms(300); /* past STARTUP 100 + GUARD_TIMEOUT 1000 */
     check(cur.led == 0, "LED (D13) off: set-up not answered");
+    uint8_t rep[3] = {0};
+    int have = boot_report(0, rep);
+    check(have && rep[0] == 'B' && rep[2] == 0x00, "boot report to d: set-up %02x (guard not answered)", rep[2]);
     /* The firmware must now run: a packet gets acked. */
     uint8_t prog[] = {0x00, 0x0a, 0x00}; /* wait 10 */
     char pkt[128], ck[3], ack[16];
@@ -647,7 +688,7 @@ static void test_move_kick(void)
     if (on >= 0) {
         printf("      PWM at start: left %d right %d\n", changes[i_on].p.left, changes[i_on].p.right);
         double d = first_stable(changes[i_on].cycle, p_motors_stopped, &i_off, 1.0);
-        off = d >= 0 ? on + d : -1;
+        off = d >= 0 ? (changes[i_off].cycle - t0) / (double)MS(1) : -1; /* exact, from cycles */
     }
     double mm_l = wheel_ticks[0] * UM_PER_TICK / 1000.0, mm_r = wheel_ticks[1] * UM_PER_TICK / 1000.0;
     check(off >= 0, "motors stopped again at %.1f ms, after %.1f ms of motion", off, off - on);

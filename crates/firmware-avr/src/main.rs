@@ -36,7 +36,7 @@ static mut FIRMWARE: Firmware = Firmware::new(CONFIG);
 #[avr_device::entry]
 fn main() -> ! {
     let dp = avr_device::atmega328p::Peripherals::take().unwrap();
-    watchdog::start(&dp.CPU);
+    let reset_flags = watchdog::start(&dp.CPU);
     board::init(&dp);
     clock::init(&dp.TC0);
     uart::init(&dp.USART0);
@@ -48,6 +48,7 @@ fn main() -> ! {
 
     let setup = radio::setup();
     board::set_led(setup.ok());
+    radio::report_boot(reset_flags, setup);
 
     // SAFETY: init done, and this is the only Board.
     let mut hw = unsafe { board::Board::new() };

@@ -17,9 +17,11 @@
 //! receiver drop that packet).
 
 use crate::clock::millis;
-use crate::settings::{RADIO_CHANNEL, RADIO_GUARD, RADIO_KEY};
+use crate::settings::{RADIO_CHANNEL, RADIO_GUARD, RADIO_KEY, ROBOT_ID};
 use crate::uart;
 use crate::watchdog;
+use protocol::DeviceId;
+use protocol::packet::DataRepr;
 
 pub const STARTUP_MS: u32 = 100;
 pub const GUARD_TIMEOUT_MS: u32 = 1000;
@@ -124,4 +126,33 @@ pub fn setup() -> Setup {
     uart::flush();
     drain_until_quiet();
     result
+}
+
+/// First byte of the boot report.
+pub const BOOT_REPORT: u8 = b'B';
+
+/// Send one frame to the debug target `d` after the set-up: payload
+/// `[b'B', reset flags, set-up]`, where the reset flags are MCUSR's
+/// (bit 0 power-on, 1 external reset, 2 brown-out, 3 watchdog) and the set-up
+/// byte is `0x80` when the guard was answered, plus the number of AT commands
+/// left unanswered. A robot that keeps sending brown-out boots has a power
+/// problem (the 2016 kicker reset the board through the regulator).
+pub fn report_boot(reset_flags: u8, setup: Setup) {
+    let Ok(source) = DeviceId::new(ROBOT_ID) else {
+        return;
+    };
+    let payload = [
+        BOOT_REPORT,
+        reset_flags,
+        ((setup.command_mode as u8) << 7) | (setup.failed & 0x7f),
+    ];
+    let frame = DataRepr {
+        target: DeviceId::DEBUG,
+        source,
+        payload: &payload,
+    };
+    let mut line = [0u8; 16];
+    if let Ok(n) = frame.emit(&mut line) {
+        uart::write_blocking(&line[..n]);
+    }
 }

@@ -11,13 +11,22 @@ const WDE: u8 = 1 << 3;
 /// WDP2 | WDP0: 64 k cycles of the 128 kHz watchdog oscillator, 0.5 s.
 const WDP_500MS: u8 = 0b0000_0101;
 
-/// Clear a watchdog reset flag and start the watchdog in reset mode.
-/// Call first thing in `main`, with interrupts still disabled: after a
-/// watchdog reset the watchdog keeps running, and the timed sequence below
-/// must not be interrupted.
-pub fn start(cpu: &avr_device::atmega328p::CPU) {
-    // WDRF must be cleared before WDE can be.
-    cpu.mcusr().modify(|r, w| unsafe { w.bits(r.bits() & !(1 << 3)) });
+/// Reset-cause bits of MCUSR.
+pub const PORF: u8 = 1 << 0;
+pub const EXTRF: u8 = 1 << 1;
+pub const BORF: u8 = 1 << 2;
+pub const WDRF: u8 = 1 << 3;
+
+/// Read and clear the reset-cause flags (MCUSR), then start the watchdog in
+/// reset mode; returns the flags. Call first thing in `main`, with
+/// interrupts still disabled: after a watchdog reset the watchdog keeps
+/// running, and the timed sequence below must not be interrupted.
+/// (A bootloader such as optiboot may clear MCUSR itself before `main`.)
+pub fn start(cpu: &avr_device::atmega328p::CPU) -> u8 {
+    let flags = cpu.mcusr().read().bits();
+    // WDRF must be cleared before WDE can be; clear them all so the next
+    // boot sees only its own cause.
+    cpu.mcusr().write(|w| unsafe { w.bits(0) });
     // SAFETY: the datasheet's timed sequence: set WDCE and WDE, then within
     // four cycles write the new prescaler with WDE (two consecutive `sts`).
     unsafe {
@@ -30,6 +39,7 @@ pub fn start(cpu: &avr_device::atmega328p::CPU) {
             b = in(reg) WDE | WDP_500MS,
         );
     }
+    flags & (PORF | EXTRF | BORF | WDRF)
 }
 
 /// Restart the watchdog's count.
