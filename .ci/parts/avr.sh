@@ -38,10 +38,10 @@ fi
 # 2. Nightly toolchain with rust-src (build-std=core for avr-none).
 command -v rustup >/dev/null || skip "no rustup, so no nightly toolchain"
 if ! rustup toolchain list | grep -q '^nightly'; then
-    timeout 600 rustup toolchain install nightly --profile minimal >/dev/null 2>&1 ||
+    timeout 120 rustup toolchain install nightly --profile minimal >/dev/null 2>&1 ||
         skip "no nightly toolchain and it could not be installed"
 fi
-rustup component add rust-src --toolchain nightly >/dev/null 2>&1 ||
+timeout 120 rustup component add rust-src --toolchain nightly >/dev/null 2>&1 ||
     skip "rust-src could not be added to the nightly toolchain"
 rustc +nightly --print target-list | grep -qx avr-none ||
     skip "this nightly ($(rustc +nightly -V)) has no avr-none target"
