@@ -1,8 +1,9 @@
 /*
- * Where the cycles of one received packet go: feeds one 58-byte packet
- * (13 x "wait 1") for robot TO after boot, and prints a histogram of busy
- * cycles per program address over the next 20 ms ("cycles address" lines).
- * harness/profile.sh maps the addresses to functions.
+ * Where the cycles go. With TO = 1 or 2: feeds one 58-byte packet
+ * (13 x "wait 1") for robot TO after boot and profiles the next 20 ms; with
+ * TO = move: sends "move 2000" to robot 2 and profiles 100 to 200 ms into
+ * the move. Prints a histogram of busy cycles per program address
+ * ("cycles address" lines); harness/profile.sh maps them to functions.
  * Usage: profile FIRMWARE.elf TO
  */
 #define main harness_main
@@ -26,9 +27,18 @@ int main(int argc, char **argv)
         prog[i + 2] = 0x00;
     }
     char pkt[128], ck[3];
-    make_packet(argv[2][0], 'c', prog, sizeof prog, pkt, ck);
-    send_str(pkt);
-    avr_cycle_count_t end = avr->cycle + MS(20);
+    double window = 20;
+    if (strcmp(argv[2], "move") == 0) {
+        uint8_t mv[] = {0x02, 0xd0, 0x07};
+        make_packet('2', 'c', mv, sizeof mv, pkt, ck);
+        send_str(pkt);
+        run_ms(100);
+        window = 100;
+    } else {
+        make_packet(argv[2][0], 'c', prog, sizeof prog, pkt, ck);
+        send_str(pkt);
+    }
+    avr_cycle_count_t end = avr->cycle + MS(window);
     while (avr->cycle < end) {
         int running = avr->state == cpu_Running;
         avr_cycle_count_t c0 = avr->cycle;

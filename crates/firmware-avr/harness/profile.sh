@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Profile one received packet in simavr: busy cycles per function.
-# Usage: harness/profile.sh [TARGET_ROBOT]   (run inside crates/firmware-avr
-# after `cargo +nightly build --release`; TARGET_ROBOT defaults to 2)
+# Usage: harness/profile.sh [1|2|move]   (after `cargo +nightly build --release`;
+# 1 or 2: one 58-byte packet for that robot, 20 ms; move: 100 ms of driving)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 elf=target/avr-none/release/firmware-avr.elf
@@ -20,7 +20,7 @@ for line in open("harness/build/hist.txt"):
     name = syms[i][1].strip() if i >= 0 else "?"
     tot[name] = tot.get(name, 0) + int(c)
 total = sum(tot.values())
-print(f"{total} busy cycles in 20 ms")
+print(f"{total} busy cycles")
 for name, c in sorted(tot.items(), key=lambda x: -x[1])[:15]:
     print(f"{c:8d} {100 * c / total:5.1f} %  {name[:110]}")
 PY
