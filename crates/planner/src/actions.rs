@@ -87,13 +87,14 @@ action!(
 // ----- Score (table 2) -----
 
 action!(
-    /// Kick at the goal, hard enough for the distance to the goal line.
+    /// Kick at the goal, for the distance to the goal line plus the
+    /// overshoot.
     Shoot,
     [HAS_BALL, CAN_SCORE],
     |c| {
         let me = c.me()?;
         let target = c.world.shot_target(c.id())?;
-        Some(kick(c, me.pos.distance(target)))
+        Some(kick(c, me.pos.distance(target) + c.params.shot_overshoot_mm))
     }
 );
 action!(

@@ -41,6 +41,10 @@ pub struct PlannerParams {
     pub kick_ms_per_mm: f64,
     /// Default 350.
     pub kick_max_ms: f64,
+    /// Shoot kicks as if the goal line were this much further away, mm, so
+    /// that the ball crosses it with pace instead of dying on it; passes
+    /// use the exact distance. Default 500.
+    pub shot_overshoot_mm: f64,
     /// After a kick, wait the kick plus this, ms. Default 200.
     pub kick_settle_ms: u64,
     /// "Facing away from our goal": heading within this of the attacking
@@ -64,6 +68,7 @@ impl Default for PlannerParams {
             kick_base_ms: 170.0,
             kick_ms_per_mm: 9.0 / 250.0,
             kick_max_ms: 350.0,
+            shot_overshoot_mm: 500.0,
             kick_settle_ms: 200,
             upfield_tolerance: 1.4,
         }

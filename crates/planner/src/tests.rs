@@ -298,8 +298,8 @@ fn shoot_needs_has_ball() {
     let mut w = holding_world(0.0);
     let action = Shoot::new(ctx(&w, Player::Attacker));
     expect(&action, Ok(()));
-    // 1000 mm to the goal line: 170 + 36 = 206 ms.
-    assert_eq!(only(&action.program()), Instruction::Kick(206));
+    // 1000 mm to the goal line, plus 500: 170 + 54 = 224 ms.
+    assert_eq!(only(&action.program()), Instruction::Kick(224));
     w.set_ball(None);
     expect(&Shoot::new(ctx(&w, Player::Attacker)), Err("has ball"));
 }
@@ -367,8 +367,8 @@ fn go_to_grab_static_ball_needs_ball_static() {
     let w = ball_ahead(400.0, Grabbers::Open);
     let action = GoToGrabStaticBall::new(ctx(&w, Player::Attacker));
     expect(&action, Ok(()));
-    // Stop with the ball at the hold point, 95 mm ahead.
-    assert_eq!(only(&action.program()), Instruction::Move(305));
+    // Stop with the ball at the hold point, 77 mm ahead.
+    assert_eq!(only(&action.program()), Instruction::Move(323));
     let mut w = ball_ahead(400.0, Grabbers::Open);
     rolling(&mut w, 1400.0, 1000.0, 300.0, 0.0);
     expect(
@@ -790,10 +790,10 @@ fn plan_and_act_gets_the_ball_and_scores() {
         (
             "GetBall".into(),
             "GoToGrabStaticBall".into(),
-            Instruction::Move(155)
+            Instruction::Move(173)
         )
     );
-    put(&mut w, at, 1905.0, 1100.0, 0.0);
+    put(&mut w, at, 1923.0, 1100.0, 0.0);
     assert_eq!(
         step(&mut w, &mut comms),
         (
@@ -805,7 +805,7 @@ fn plan_and_act_gets_the_ball_and_scores() {
     assert_eq!(w.possession(), Possession::OurAttacker);
     assert_eq!(
         step(&mut w, &mut comms),
-        ("Score".into(), "Shoot".into(), Instruction::Kick(209))
+        ("Score".into(), "Shoot".into(), Instruction::Kick(227))
     );
     assert_eq!(
         w.grabbers(Player::Attacker),

@@ -45,12 +45,12 @@ impl Bot {
     }
 
     fn hold_point(&self) -> Vec2 {
-        self.pos + Vec2::from_heading(self.heading) * 95.0
+        self.pos + Vec2::from_heading(self.heading) * 77.0
     }
 
     fn in_catch_area(&self, p: Vec2) -> bool {
         let b = p.to_body(self.pos, self.heading);
-        (40.0..=150.0).contains(&b.x) && b.y.abs() <= 55.0
+        (45.0..=110.0).contains(&b.x) && b.y.abs() <= 55.0
     }
 }
 

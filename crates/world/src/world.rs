@@ -26,10 +26,12 @@ pub struct WorldParams {
     pub robot_radius: f64,
     /// Ball radius, mm. Default 24.5.
     pub ball_radius: f64,
-    /// The catch area, in the robot's frame: the ball's centre at least
-    /// this far ahead of the robot's centre, mm. Default 40.
+    /// The catch area (the mouth between the open grabbers), in the robot's
+    /// frame: the ball's centre at least this far ahead of the robot's
+    /// centre, mm. Default 45 (the chassis front face of a 180 mm robot
+    /// whose grabber arms reach 40 mm past it, as the simulator builds it).
     pub catch_near: f64,
-    /// ... and at most this far ahead, mm. Default 150.
+    /// ... and at most this far ahead, mm. Default 110 (the arms' tips).
     pub catch_far: f64,
     /// ... and at most this far to either side, mm. Default 55.
     pub catch_half_width: f64,
@@ -37,7 +39,7 @@ pub struct WorldParams {
     /// mm; where the grabbers are opened. Default 300.
     pub grab_range: f64,
     /// Where a held ball sits: this far ahead of the holder's centre, mm.
-    /// Default 95.
+    /// Default 77 (against the front face, 50 mm out, plus the ball radius).
     pub hold_distance: f64,
     /// A ball that disappears within this distance of a robot's hold point
     /// is taken to be held by it, mm. Default 110.
@@ -62,11 +64,11 @@ impl Default for WorldParams {
             attacker_role: Role::Pink,
             robot_radius: 90.0,
             ball_radius: 24.5,
-            catch_near: 40.0,
-            catch_far: 150.0,
+            catch_near: 45.0,
+            catch_far: 110.0,
             catch_half_width: 55.0,
             grab_range: 300.0,
-            hold_distance: 95.0,
+            hold_distance: 77.0,
             hold_radius: 110.0,
             ball_static_speed: 80.0,
             post_margin: 60.0,

@@ -152,7 +152,7 @@ fn clear_shot_only_when_aimed_and_unblocked() {
     assert!(!w.can_score(a));
     // ...but a corner of the mouth is open, and the best target finds it.
     let target = w.best_shot_target(a).unwrap();
-    assert!(w.path_clear(Vec2::new(2095.0, 1100.0), target, &[a]));
+    assert!(w.path_clear(Vec2::new(2077.0, 1100.0), target, &[a]));
     assert!((target.y - 1130.0).abs() > 100.0, "{target:?}");
     let aim = w.robot(a).unwrap().pos.angle_to(target);
     put(&mut w, a, 2000.0, 1100.0, aim);
@@ -239,7 +239,7 @@ fn hand_placed_held_ball_sits_in_the_grabbers() {
         status: BallStatus::Held { by: t },
     }));
     let b = w.ball().unwrap();
-    assert!((b.pos.y - 1095.0).abs() < 1e-9 && (b.pos.x - 1000.0).abs() < 1e-9);
+    assert!((b.pos.y - 1077.0).abs() < 1e-9 && (b.pos.x - 1000.0).abs() < 1e-9);
     assert_eq!(w.possession(), Possession::TheirAttacker);
     assert!(!w.ball_static());
 }
