@@ -198,6 +198,8 @@ test('calibration page: a click calibrates a colour, a slider moves a threshold 
   assert.ok(await page.$('#colours label.done[data-colour=red]'));
   await page.waitForFunction(() => window.touchline.colour === 'yellow', null, { timeout: 5000 });
   assert.equal(fs.readFileSync(calFile, 'utf8'), original, 'clicking must not write the file');
+  await page.waitForFunction(() => document.getElementById('mask-colour').textContent === 'yellow' && window.touchline.maskCount > 0);
+  await page.screenshot({ path: path.join(ARTIFACTS, 'web-calibrate-click.png') });
 
   // A yellow click on the red ball is refused with a reason; yellow unchanged.
   const yellowBefore = await range('yellow');

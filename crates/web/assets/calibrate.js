@@ -10,7 +10,7 @@ const CORNER_NAMES = ['top-left', 'top-right', 'bottom-right', 'bottom-left'];
 
 const state = window.touchline = {
   view: null, colour: 'red', frame: null, corners: null, drag: null, detections: null,
-  clicks: [], maskCount: null, maskRequests: 0, saved: null,
+  clicks: [], maskCount: null, maskRequests: 0, saved: null, maskOverlay: null,
 };
 
 function message(text, kind) { TL.showMessage($('message'), text, kind); }
@@ -121,7 +121,7 @@ async function refreshMask() {
     const count = Number(resp.headers.get('x-mask-pixels'));
     const url = URL.createObjectURL(await resp.blob());
     const img = $('mask');
-    img.onload = () => URL.revokeObjectURL(url);
+    img.onload = () => { URL.revokeObjectURL(url); buildMaskOverlay(img); draw(); };
     img.src = url;
     state.maskCount = count; state.maskRequests++;
     $('mask-count').textContent = String(count);
@@ -141,6 +141,26 @@ async function refreshDetections() {
   draw();
 }
 
+// The mask as a translucent tint for the frame: white -> colour, black -> clear.
+function buildMaskOverlay(img) {
+  const off = document.createElement('canvas');
+  off.width = img.naturalWidth; off.height = img.naturalHeight;
+  const octx = off.getContext('2d');
+  octx.drawImage(img, 0, 0);
+  const data = octx.getImageData(0, 0, off.width, off.height);
+  // A tint that stands out against the colour itself.
+  const hex = { red: '#00ffff', yellow: '#00ffff', pink: '#00ffff', blue: '#ff00ff', green: '#ff00ff' }[state.colour] || '#ff00ff';
+  const rgb = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+  const px = data.data;
+  for (let i = 0; i < px.length; i += 4) {
+    const on = px[i] > 127;
+    px[i] = rgb[0]; px[i + 1] = rgb[1]; px[i + 2] = rgb[2];
+    px[i + 3] = on ? 255 : 0;
+  }
+  octx.putImageData(data, 0, 0);
+  state.maskOverlay = off;
+}
+
 function buildCorners() {
   const tbody = $('corners').querySelector('tbody');
   tbody.replaceChildren();
@@ -154,6 +174,9 @@ function buildCorners() {
 function draw() {
   if (state.frame) ctx.drawImage(state.frame, 0, 0);
   else { ctx.fillStyle = '#3a3f44'; ctx.fillRect(0, 0, canvas.width, canvas.height); }
+  if ($('mask-on-frame').checked && state.maskOverlay) {
+    ctx.save(); ctx.globalAlpha = 0.85; ctx.drawImage(state.maskOverlay, 0, 0); ctx.restore();
+  }
   if (state.corners) {
     ctx.save();
     ctx.strokeStyle = '#fff'; ctx.lineWidth = 1.5; ctx.setLineDash([6, 4]);
@@ -227,7 +250,7 @@ async function clickColour([x, y]) {
     state.clicks.push({ colour, x, y });
     apply(out.calibration);
     const r = out.click.range;
-    message(`${colour} from (${Math.round(x)}, ${Math.round(y)}): ${out.click.used} of 9 pixels used → min [${r.min}] max [${r.max}]`, 'ok');
+    message(`${colour} from (${Math.round(x)}, ${Math.round(y)}): ${out.click.pixels} pixels of ${out.click.clicks} click${out.click.clicks === 1 ? '' : 's'} → min [${r.min}] max [${r.max}]`, 'ok');
     const next = ORDER.find((c) => !state.view.clicked.includes(c));
     if (next && next !== state.colour) selectColour(next); // the 2016 routine: colours in turn
     else await refreshMask();
@@ -260,4 +283,5 @@ $('live-frame').onclick = async () => {
   try { apply(await TL.api('POST', '/api/calibration/use-live-frame')); await loadFrame(); message('calibrating on the live frame'); } catch (e) { message(e.message, 'error'); }
 };
 $('show-detections').onchange = draw;
+$('mask-on-frame').onchange = draw;
 load();

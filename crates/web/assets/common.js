@@ -56,8 +56,12 @@ const TL = {
     if (label) {
       ctx.font = 'bold 12px system-ui, sans-serif';
       ctx.lineWidth = 3; ctx.strokeStyle = '#000'; ctx.fillStyle = '#fff';
-      ctx.strokeText(label, x + radius + 2, y - radius + 2);
-      ctx.fillText(label, x + radius + 2, y - radius + 2);
+      // Right of the marker, or left of it near the right edge.
+      const w = ctx.measureText(label).width;
+      const lx = x + radius + 2 + w > ctx.canvas.width ? x - radius - 2 - w : x + radius + 2;
+      const ly = Math.max(12, y - radius + 2);
+      ctx.strokeText(label, lx, ly);
+      ctx.fillText(label, lx, ly);
     }
     ctx.restore();
   },

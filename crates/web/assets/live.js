@@ -77,7 +77,7 @@ function draw() {
   else { fctx.fillStyle = '#3a3f44'; fctx.fillRect(0, 0, t.width, t.height); }
   if ($('show-detections').checked) {
     for (const r of t.detections.robots || []) {
-      TL.robot(fctx, r.px[0], r.px[1], r.heading_deg, r.team, r.role, null, { radius: 11, dashed: true, alpha: 0.9 });
+      TL.robot(fctx, r.px[0], r.px[1], r.heading_deg, r.team, r.role, (t.robots && t.robots.length) ? null : `${r.team} ${r.role} ${(r.confidence * 100).toFixed(0)}%`, { radius: 13, dashed: true, alpha: 0.9 });
       drawn.push({ kind: 'detection', team: r.team, role: r.role, x: r.px[0], y: r.px[1] });
     }
     if (t.detections.ball) {
@@ -125,7 +125,7 @@ function drawPitch(t) {
     TL.ball(c, X(t.ball.pitch_mm[0]), Y(t.ball.pitch_mm[1]));
   }
   const robots = (t.robots && t.robots.length) ? t.robots
-    : (t.detections.robots || []).map((r) => ({ id: '', team: r.team, role: r.role, pitch_mm: r.pitch_mm, heading_deg: null }));
+    : (t.detections.robots || []).map((r) => ({ id: '', team: r.team, role: r.role, pitch_mm: r.pitch_mm, heading_deg: r.heading_deg }));
   for (const r of robots) {
     TL.robot(c, X(r.pitch_mm[0]), Y(r.pitch_mm[1]), r.heading_deg, r.team, r.role, r.id, { radius: 70 * s, alpha: r.lost ? 0.4 : 1 });
   }

@@ -114,7 +114,10 @@ impl CalibrationSession {
             path: self.path.display().to_string(),
             file_exists: self.path.exists(),
             dirty: cal != self.saved,
-            colours: ColourName::ALL.iter().map(|&c| (c, cal.colour(c))).collect(),
+            colours: ColourName::ALL
+                .iter()
+                .map(|&c| (c, cal.colour(c)))
+                .collect(),
             corners_px: cal.corners_px(),
             frame: self.frame.as_ref().map(|(f, o)| FrameView {
                 width: f.width,
@@ -148,7 +151,12 @@ impl CalibrationSession {
     }
 
     /// A click on the frame at raw pixel (x, y) calibrates `colour`.
-    pub fn click(&mut self, colour: ColourName, x: f64, y: f64) -> Result<ClickOutcome, CalibError> {
+    pub fn click(
+        &mut self,
+        colour: ColourName,
+        x: f64,
+        y: f64,
+    ) -> Result<ClickOutcome, CalibError> {
         let frame = self.need_frame()?;
         let (px, py) = vision_adapter::click_pixel(frame, x, y).map_err(CalibError::BadRequest)?;
         let mut records = self.clicks.get(&colour).cloned().unwrap_or_default();
@@ -180,7 +188,11 @@ impl CalibrationSession {
             None => (cal.camera.width as f64, cal.camera.height as f64),
         };
         for (i, [x, y]) in corners.iter().enumerate() {
-            if !(x.is_finite() && y.is_finite()) || *x < 0.0 || *y < 0.0 || *x > w - 1.0 || *y > h - 1.0
+            if !(x.is_finite() && y.is_finite())
+                || *x < 0.0
+                || *y < 0.0
+                || *x > w - 1.0
+                || *y > h - 1.0
             {
                 let name = ["top-left", "top-right", "bottom-right", "bottom-left"][i];
                 return Err(CalibError::BadRequest(format!(
@@ -232,12 +244,15 @@ impl CalibrationSession {
     pub fn detect(&mut self) -> Result<vision::Detections, CalibError> {
         let cal = self.working();
         let frame = self.need_frame()?.clone();
-        self.detector.detect(&frame, &cal).map_err(CalibError::NoFrame)
+        self.detector
+            .detect(&frame, &cal)
+            .map_err(CalibError::NoFrame)
     }
 
     /// Throw the edits away: back to the file (or the defaults).
     pub fn reload(&mut self) -> Result<(), CalibError> {
-        let cal = Calibration::load_or_default(&self.path).map_err(|e| CalibError::Save(e.to_string()))?;
+        let cal = Calibration::load_or_default(&self.path)
+            .map_err(|e| CalibError::Save(e.to_string()))?;
         self.saved = cal.clone();
         self.set_working(cal);
         self.clicks.clear();
@@ -253,9 +268,8 @@ impl CalibrationSession {
         let check = Calibration::from_toml_str(&text, &self.path.display().to_string())
             .map_err(|e| CalibError::Save(format!("refusing to save: {e}")))?;
         let existed = self.path.exists();
-        vision::calibration::write_atomic(&self.path, text.as_bytes(), true).map_err(|e| {
-            CalibError::Save(format!("cannot write {}: {e}", self.path.display()))
-        })?;
+        vision::calibration::write_atomic(&self.path, text.as_bytes(), true)
+            .map_err(|e| CalibError::Save(format!("cannot write {}: {e}", self.path.display())))?;
         self.saved = check;
         self.clicks.clear();
         Ok(SaveOutcome {
@@ -318,7 +332,11 @@ mod tests {
         let mut rgb = Vec::new();
         for _y in 0..4 {
             for x in 0..10 {
-                rgb.extend_from_slice(if x < 5 { &[230, 210, 30] } else { &[30, 60, 220] });
+                rgb.extend_from_slice(if x < 5 {
+                    &[230, 210, 30]
+                } else {
+                    &[30, 60, 220]
+                });
             }
         }
         Frame::new(10, 4, rgb).unwrap()
@@ -328,16 +346,26 @@ mod tests {
     fn click_then_save_writes_the_file_and_keeps_a_backup_and_other_keys() {
         let d = tmpdir("save");
         let path = d.join("cal.toml");
-        std::fs::write(&path, "note = \"mine\"\n[plate]\nheading_offset_deg = 38\nextra = 1\n").unwrap();
+        std::fs::write(
+            &path,
+            "note = \"mine\"\n[plate]\nheading_offset_deg = 38\nextra = 1\n",
+        )
+        .unwrap();
         let cal = Calibration::load(&path).unwrap();
         let mut s = CalibrationSession::new(path.clone(), cal);
         s.set_frame(frame(), "test".into());
         let out = s.click(ColourName::Yellow, 1.0, 1.0).unwrap();
         assert!(s.view().dirty);
         let saved = s.save().unwrap();
-        assert_eq!(saved.backup.as_deref(), Some(format!("{}.bak", path.display()).as_str()));
+        assert_eq!(
+            saved.backup.as_deref(),
+            Some(format!("{}.bak", path.display()).as_str())
+        );
         let text = std::fs::read_to_string(&path).unwrap();
-        assert!(text.contains("note = \"mine\"") && text.contains("extra = 1"), "{text}");
+        assert!(
+            text.contains("note = \"mine\"") && text.contains("extra = 1"),
+            "{text}"
+        );
         let back = Calibration::load(&path).unwrap();
         assert_eq!(back.colour(ColourName::Yellow), out.range);
         assert_eq!(back.plate.heading_offset_deg, 38.0);
@@ -350,20 +378,38 @@ mod tests {
     fn bad_requests_leave_the_working_calibration_alone() {
         let d = tmpdir("bad");
         let mut s = CalibrationSession::new(d.join("c.toml"), Calibration::default());
-        assert!(matches!(s.click(ColourName::Red, 1.0, 1.0), Err(CalibError::NoFrame(_))));
+        assert!(matches!(
+            s.click(ColourName::Red, 1.0, 1.0),
+            Err(CalibError::NoFrame(_))
+        ));
         s.set_frame(frame(), "test".into());
         let before = s.working();
         assert!(s.click(ColourName::Red, 1.0, 1.0).is_err()); // yellow pixel
         assert!(s.click(ColourName::Blue, 20.0, 1.0).is_err()); // off the image
-        let bad = HsvRange { min: [0, 200, 0], max: [10, 100, 255] };
+        let bad = HsvRange {
+            min: [0, 200, 0],
+            max: [10, 100, 255],
+        };
         assert!(s.set_colour(ColourName::Blue, bad).is_err());
-        let bad = HsvRange { min: [0, 0, 0], max: [10, 300, 255] };
+        let bad = HsvRange {
+            min: [0, 0, 0],
+            max: [10, 300, 255],
+        };
         assert!(s.set_colour(ColourName::Blue, bad).is_err());
         assert!(s.set_heading_offset(400.0).is_err());
         assert!(s.set_heading_offset(f64::NAN).is_err());
-        assert!(s.set_corners([[0.0, 0.0], [9.0, 0.0], [9.0, 3.0], [0.0, 30.0]]).is_err());
-        assert!(s.set_corners([[0.0, 0.0], [4.0, 0.0], [9.0, 0.0], [0.0, 3.0]]).is_err()); // collinear
-        assert!(s.set_corners([[0.0, 0.0], [9.0, 3.0], [9.0, 0.0], [0.0, 3.0]]).is_err()); // crossed
+        assert!(
+            s.set_corners([[0.0, 0.0], [9.0, 0.0], [9.0, 3.0], [0.0, 30.0]])
+                .is_err()
+        );
+        assert!(
+            s.set_corners([[0.0, 0.0], [4.0, 0.0], [9.0, 0.0], [0.0, 3.0]])
+                .is_err()
+        ); // collinear
+        assert!(
+            s.set_corners([[0.0, 0.0], [9.0, 3.0], [9.0, 0.0], [0.0, 3.0]])
+                .is_err()
+        ); // crossed
         assert_eq!(s.working(), before);
         assert!(!d.join("c.toml").exists());
     }
@@ -395,8 +441,14 @@ mod tests {
         s.set_frame(frame(), "test".into());
         let (_, n) = s.mask_png(ColourName::Yellow).unwrap();
         assert_eq!(n, 20);
-        s.set_colour(ColourName::Yellow, HsvRange { min: [24, 250, 0], max: [36, 255, 255] })
-            .unwrap();
+        s.set_colour(
+            ColourName::Yellow,
+            HsvRange {
+                min: [24, 250, 0],
+                max: [36, 255, 255],
+            },
+        )
+        .unwrap();
         let (_, n) = s.mask_png(ColourName::Yellow).unwrap();
         assert_eq!(n, 0);
     }

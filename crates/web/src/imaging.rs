@@ -11,7 +11,12 @@ pub const JPEG_QUALITY: u8 = 85;
 pub fn encode_jpeg(frame: &Frame) -> Result<Vec<u8>, String> {
     let mut out = Vec::with_capacity(frame.rgb.len() / 8);
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, JPEG_QUALITY)
-        .encode(&frame.rgb, frame.width, frame.height, ExtendedColorType::Rgb8)
+        .encode(
+            &frame.rgb,
+            frame.width,
+            frame.height,
+            ExtendedColorType::Rgb8,
+        )
         .map_err(|e| format!("cannot encode frame: {e}"))?;
     Ok(out)
 }
@@ -20,7 +25,12 @@ pub fn encode_jpeg(frame: &Frame) -> Result<Vec<u8>, String> {
 pub fn encode_png(frame: &Frame) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(&frame.rgb, frame.width, frame.height, ExtendedColorType::Rgb8)
+        .write_image(
+            &frame.rgb,
+            frame.width,
+            frame.height,
+            ExtendedColorType::Rgb8,
+        )
         .map_err(|e| format!("cannot encode frame: {e}"))?;
     Ok(out)
 }
@@ -45,8 +55,14 @@ mod tests {
             assert_eq!((img.width(), img.height()), (8, 6));
         }
         let png = encode_png(&f).unwrap();
-        assert_eq!(image::load_from_memory(&png).unwrap().to_rgb8().into_raw(), f.rgb.to_vec());
+        assert_eq!(
+            image::load_from_memory(&png).unwrap().to_rgb8().into_raw(),
+            f.rgb.to_vec()
+        );
         let m = encode_grey_png(8, 6, &[255u8; 48]).unwrap();
-        assert_eq!(image::load_from_memory(&m).unwrap().to_luma8().into_raw(), vec![255u8; 48]);
+        assert_eq!(
+            image::load_from_memory(&m).unwrap().to_luma8().into_raw(),
+            vec![255u8; 48]
+        );
     }
 }

@@ -11,4 +11,6 @@ pub mod vision_adapter;
 
 pub use message::{BallState, Clock, Control, RobotState, Score, Stats, Status, TickInfo};
 pub use server::{App, WebError};
-pub use source::{Capabilities, Frame, FrameSource, ReplaySource, SourceError, StillImageSource, Tick};
+pub use source::{
+    Capabilities, Frame, FrameSource, ReplaySource, SourceError, StillImageSource, Tick,
+};

@@ -153,9 +153,13 @@ pub enum Control {
     /// Pause and advance exactly one frame.
     Step,
     /// Playback speed, 0.05 to 20 (1 = real time).
-    Speed { value: f64 },
+    Speed {
+        value: f64,
+    },
     /// Jump to a frame (replays only), then pause.
-    Seek { frame: u64 },
+    Seek {
+        frame: u64,
+    },
 }
 
 impl Control {
@@ -253,9 +257,11 @@ mod tests {
             Control::parse(r#"{"cmd":"speed","value":2}"#),
             Ok(Control::Speed { value: 2.0 })
         );
-        assert!(Control::parse(r#"{"cmd":"speed","value":0}"#)
-            .unwrap_err()
-            .contains("out of range"));
+        assert!(
+            Control::parse(r#"{"cmd":"speed","value":0}"#)
+                .unwrap_err()
+                .contains("out of range")
+        );
         assert!(Control::parse("{nope").unwrap_err().contains("bad control"));
         assert!(Control::parse(r#"{"cmd":"fly"}"#).is_err());
     }

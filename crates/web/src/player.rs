@@ -86,7 +86,9 @@ impl Hub {
     pub fn control(&self, c: Control) -> Result<(), String> {
         let st = self.status();
         if st.source == "none" {
-            return Err("no match source: start serve with --match, --replay FILE or --image FILE".into());
+            return Err(
+                "no match source: start serve with --match, --replay FILE or --image FILE".into(),
+            );
         }
         match c {
             Control::Seek { .. } if !st.can_seek => {
@@ -95,11 +97,17 @@ impl Hub {
             Control::Pause | Control::Step | Control::Speed { .. } | Control::Play
                 if !st.can_pause =>
             {
-                return Err(format!("the {} source cannot be paused or sped up", st.source));
+                return Err(format!(
+                    "the {} source cannot be paused or sped up",
+                    st.source
+                ));
             }
             _ => {}
         }
-        let guard = self.controls.lock().map_err(|_| "player lock poisoned".to_string())?;
+        let guard = self
+            .controls
+            .lock()
+            .map_err(|_| "player lock poisoned".to_string())?;
         match guard.as_ref() {
             Some(tx) => tx.send(c).map_err(|_| "the player has stopped".to_string()),
             None => Err("no player running".into()),
@@ -124,7 +132,7 @@ pub fn spawn(
         s.name = source.name();
         s.can_pause = caps.pausable;
         s.can_seek = caps.seekable;
-        s.frames = source.len();
+        s.frames = source.frame_count();
         s.paused = false;
         s.ended = false;
         s.error = None;
@@ -137,9 +145,19 @@ pub fn spawn(
 
 struct Pending {
     tick: Tick,
-    /// Source time since the previously published tick, ms.
-    dt_ms: f64,
 }
+
+/// Wall-clock instant at which source time `time_ms` was (or is) shown:
+/// ticks are due at `at + (time - time_ms) / speed`, so per-tick work does
+/// not add up to a slower clock.
+#[derive(Clone, Copy)]
+struct Anchor {
+    at: Instant,
+    time_ms: f64,
+}
+
+/// Further behind than this, the player drops the debt instead of rushing.
+const MAX_LAG: Duration = Duration::from_millis(250);
 
 fn run(
     source: &mut dyn FrameSource,
@@ -152,19 +170,13 @@ fn run(
     let mut ended = false;
     let mut speed = 1.0f64;
     let mut pending: Option<Pending> = None;
-    let mut last_time_ms: Option<f64> = None;
-    let mut last_publish = Instant::now();
+    let mut anchor: Option<Anchor> = None;
     let mut fps = FpsMeter::default();
     let mut step = false;
     loop {
         if pending.is_none() && !ended && (!paused || step) {
             match source.next_tick() {
-                Ok(Some(tick)) => {
-                    let dt_ms = last_time_ms
-                        .map(|t| (tick.info.time_ms - t).clamp(0.0, 1000.0))
-                        .unwrap_or(0.0);
-                    pending = Some(Pending { tick, dt_ms });
-                }
+                Ok(Some(tick)) => pending = Some(Pending { tick }),
                 Ok(None) => {
                     ended = true;
                     hub.set_status(|s| s.ended = true);
@@ -179,12 +191,26 @@ fn run(
         }
         let ready = pending.is_some() && (step || !paused);
         let control = if ready {
-            let due = if step || self_paced {
-                Instant::now()
-            } else {
-                last_publish + Duration::from_secs_f64(pending.as_ref().map_or(0.0, |p| p.dt_ms) / 1000.0 / speed)
-            };
             let now = Instant::now();
+            let t = pending.as_ref().map_or(0.0, |p| p.tick.info.time_ms);
+            let due = match anchor {
+                _ if step || self_paced => now,
+                None => now,
+                Some(a) => {
+                    let ahead_ms = t - a.time_ms;
+                    if !(0.0..=2000.0 * speed).contains(&ahead_ms) {
+                        // time jumped (seek, gap, restart): start the clock again
+                        anchor = None;
+                        now
+                    } else {
+                        let due = a.at + Duration::from_secs_f64(ahead_ms / 1000.0 / speed);
+                        if now > due + MAX_LAG {
+                            anchor = None;
+                        }
+                        due
+                    }
+                }
+            };
             if due > now {
                 match rx.recv_timeout(due - now) {
                     Ok(c) => Some(c),
@@ -206,10 +232,7 @@ fn run(
         };
         if let Some(c) = control {
             match c {
-                Control::Play => {
-                    paused = false;
-                    last_publish = Instant::now();
-                }
+                Control::Play => paused = false,
                 Control::Pause => paused = true,
                 Control::Step => {
                     paused = true;
@@ -223,7 +246,6 @@ fn run(
                         Ok(()) => {
                             pending = None;
                             ended = false;
-                            last_time_ms = None;
                             hub.set_status(|s| {
                                 s.ended = false;
                                 s.error = None;
@@ -235,6 +257,7 @@ fn run(
                     step = true;
                 }
             }
+            anchor = None;
             hub.set_status(|s| {
                 s.paused = paused;
                 s.speed = speed;
@@ -242,10 +265,15 @@ fn run(
             continue;
         }
         if let Some(p) = pending.take() {
-            last_time_ms = Some(p.tick.info.time_ms);
-            last_publish = Instant::now();
+            let now = Instant::now();
+            if anchor.is_none() {
+                anchor = Some(Anchor {
+                    at: now,
+                    time_ms: p.tick.info.time_ms,
+                });
+            }
             step = false;
-            let display_fps = fps.tick(last_publish);
+            let display_fps = fps.tick(now);
             let cal = calibration.lock().map(|c| c.clone()).unwrap_or_default();
             publish(hub, p.tick, &cal, display_fps);
         }
@@ -327,7 +355,10 @@ fn screen_heading(g: &Geometry, mm: [f64; 2], heading_deg: f64) -> ([f64; 2], f6
     let p = g.pitch_to_px(mm);
     let r = heading_deg.to_radians();
     let q = g.pitch_to_px([mm[0] + 100.0 * r.cos(), mm[1] + 100.0 * r.sin()]);
-    let deg = (-(q[1] - p[1])).atan2(q[0] - p[0]).to_degrees().rem_euclid(360.0);
+    let deg = (-(q[1] - p[1]))
+        .atan2(q[0] - p[0])
+        .to_degrees()
+        .rem_euclid(360.0);
     (p, deg)
 }
 
@@ -386,10 +417,17 @@ mod tests {
             };
             self.next += 1;
             let frame = Frame::new(4, 2, vec![9u8; 24]).unwrap();
-            Ok(Some(Tick { info, frame: Some(frame) }))
+            Ok(Some(Tick {
+                info,
+                frame: Some(frame),
+            }))
         }
         fn capabilities(&self) -> Capabilities {
-            Capabilities { pausable: true, seekable: true, self_paced: false }
+            Capabilities {
+                pausable: true,
+                seekable: true,
+                self_paced: false,
+            }
         }
         fn seek(&mut self, frame: u64) -> Result<(), SourceError> {
             self.next = frame.min(self.end - 1);
@@ -459,15 +497,54 @@ mod tests {
     }
 
     #[test]
+    fn speed_scales_the_clock_without_drift() {
+        let hub = Arc::new(Hub::new());
+        let mut rx = hub.tx.subscribe();
+        let cal = Arc::new(Mutex::new(Calibration::default()));
+        let _h = spawn(Box::new(Counting { next: 0, end: 40 }), hub.clone(), cal);
+        hub.control(Control::Speed { value: 4.0 }).unwrap();
+        let mut first = None;
+        loop {
+            let (f, _) = next_tick(&mut rx);
+            if first.is_none() && f >= 1 {
+                first = Some((f, Instant::now()));
+            }
+            if f == 39 {
+                break;
+            }
+        }
+        let (f0, t0) = first.unwrap();
+        // (39 - f0) frames of 40 ms at 4x: 10 ms each.
+        let want = (39 - f0) as f64 * 10.0;
+        let took = t0.elapsed().as_secs_f64() * 1000.0;
+        assert!(
+            took > want * 0.8 && took < want * 2.0 + 50.0,
+            "{took} ms for {want} ms"
+        );
+    }
+
+    #[test]
     fn controls_without_a_source_or_capability_are_refused() {
         let hub = Hub::new();
-        assert!(hub.control(Control::Pause).unwrap_err().contains("no match source"));
+        assert!(
+            hub.control(Control::Pause)
+                .unwrap_err()
+                .contains("no match source")
+        );
         hub.set_status(|s| {
             s.source = "live".into();
             s.can_pause = false;
         });
-        assert!(hub.control(Control::Pause).unwrap_err().contains("cannot be paused"));
-        assert!(hub.control(Control::Seek { frame: 1 }).unwrap_err().contains("cannot seek"));
+        assert!(
+            hub.control(Control::Pause)
+                .unwrap_err()
+                .contains("cannot be paused")
+        );
+        assert!(
+            hub.control(Control::Seek { frame: 1 })
+                .unwrap_err()
+                .contains("cannot seek")
+        );
     }
 
     #[test]

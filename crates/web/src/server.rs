@@ -85,7 +85,15 @@ impl App {
             .route("/", get(|| async { Html(assets::INDEX_HTML) }))
             .route("/calibrate", get(|| async { Html(assets::CALIBRATE_HTML) }))
             .route("/assets/{file}", get(asset))
-            .route("/favicon.ico", get(|| async { ([(header::CONTENT_TYPE, "image/svg+xml")], assets::FAVICON_SVG) }))
+            .route(
+                "/favicon.ico",
+                get(|| async {
+                    (
+                        [(header::CONTENT_TYPE, "image/svg+xml")],
+                        assets::FAVICON_SVG,
+                    )
+                }),
+            )
             .route("/ws", get(ws))
             .route("/api/status", get(status))
             .route("/api/tick", get(latest_tick))
@@ -107,7 +115,11 @@ impl App {
 
     /// Serve until Ctrl-C. `on_listening` gets the bound address (port 0
     /// picks a free one).
-    pub fn serve(self, addr: SocketAddr, on_listening: impl FnOnce(SocketAddr)) -> Result<(), WebError> {
+    pub fn serve(
+        self,
+        addr: SocketAddr,
+        on_listening: impl FnOnce(SocketAddr),
+    ) -> Result<(), WebError> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
@@ -132,10 +144,26 @@ mod assets {
     pub const CALIBRATE_HTML: &str = include_str!("../assets/calibrate.html");
     pub const FAVICON_SVG: &str = "<svg xmlns='http://www.w3.org/2000/svg' viewBox='0 0 16 16'><rect width='16' height='16' fill='#2c6b3a'/><circle cx='8' cy='8' r='4' fill='#e0302a'/></svg>";
     pub const FILES: &[(&str, &str, &str)] = &[
-        ("style.css", "text/css; charset=utf-8", include_str!("../assets/style.css")),
-        ("common.js", "text/javascript; charset=utf-8", include_str!("../assets/common.js")),
-        ("live.js", "text/javascript; charset=utf-8", include_str!("../assets/live.js")),
-        ("calibrate.js", "text/javascript; charset=utf-8", include_str!("../assets/calibrate.js")),
+        (
+            "style.css",
+            "text/css; charset=utf-8",
+            include_str!("../assets/style.css"),
+        ),
+        (
+            "common.js",
+            "text/javascript; charset=utf-8",
+            include_str!("../assets/common.js"),
+        ),
+        (
+            "live.js",
+            "text/javascript; charset=utf-8",
+            include_str!("../assets/live.js"),
+        ),
+        (
+            "calibrate.js",
+            "text/javascript; charset=utf-8",
+            include_str!("../assets/calibrate.js"),
+        ),
     ];
 }
 
@@ -187,9 +215,12 @@ fn parse_body<T: DeserializeOwned>(body: &Bytes) -> Result<T, ApiError> {
 }
 
 fn session(st: &AppState) -> Result<std::sync::MutexGuard<'_, CalibrationSession>, ApiError> {
-    st.calib
-        .lock()
-        .map_err(|_| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "calibration lock poisoned"))
+    st.calib.lock().map_err(|_| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "calibration lock poisoned",
+        )
+    })
 }
 
 fn json(v: impl serde::Serialize) -> Response {
@@ -210,7 +241,9 @@ async fn latest_tick(State(st): State<AppState>) -> Response {
 async fn control(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiError> {
     let text = std::str::from_utf8(&body).map_err(|_| ApiError::bad("body is not UTF-8"))?;
     let c = Control::parse(text).map_err(ApiError::bad)?;
-    st.hub.control(c).map_err(|e| ApiError::new(StatusCode::CONFLICT, e))?;
+    st.hub
+        .control(c)
+        .map_err(|e| ApiError::new(StatusCode::CONFLICT, e))?;
     Ok(json(serde_json::json!({ "ok": true })))
 }
 
@@ -221,11 +254,21 @@ async fn calibration(State(st): State<AppState>) -> Result<Response, ApiError> {
 async fn calibration_frame(State(st): State<AppState>) -> Result<Response, ApiError> {
     let s = session(&st)?;
     let frame = s.frame().ok_or_else(|| {
-        ApiError::new(StatusCode::NOT_FOUND, "no calibration frame (start serve with --image FILE)")
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "no calibration frame (start serve with --image FILE)",
+        )
     })?;
     let png = crate::imaging::encode_png(frame)
         .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e))?;
-    Ok(([(header::CONTENT_TYPE, "image/png"), (header::CACHE_CONTROL, "no-store")], png).into_response())
+    Ok((
+        [
+            (header::CONTENT_TYPE, "image/png"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        png,
+    )
+        .into_response())
 }
 
 #[derive(Deserialize)]
@@ -233,13 +276,25 @@ struct MaskQuery {
     colour: Option<String>,
 }
 
-async fn mask(State(st): State<AppState>, Query(q): Query<MaskQuery>) -> Result<Response, ApiError> {
-    let name = q.colour.ok_or_else(|| ApiError::bad("missing ?colour=NAME"))?;
+async fn mask(
+    State(st): State<AppState>,
+    Query(q): Query<MaskQuery>,
+) -> Result<Response, ApiError> {
+    let name = q
+        .colour
+        .ok_or_else(|| ApiError::bad("missing ?colour=NAME"))?;
     let colour = CalibrationSession::parse_colour(&name)?;
     let (png, count) = session(&st)?.mask_png(colour)?;
-    let mut resp = ([(header::CONTENT_TYPE, "image/png"), (header::CACHE_CONTROL, "no-store")], png)
+    let mut resp = (
+        [
+            (header::CONTENT_TYPE, "image/png"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        png,
+    )
         .into_response();
-    resp.headers_mut().insert("x-mask-pixels", HeaderValue::from(count as u64));
+    resp.headers_mut()
+        .insert("x-mask-pixels", HeaderValue::from(count as u64));
     Ok(resp)
 }
 
@@ -272,7 +327,9 @@ async fn click(State(st): State<AppState>, body: Bytes) -> Result<Response, ApiE
     let colour = CalibrationSession::parse_colour(&b.colour)?;
     let mut s = session(&st)?;
     let outcome = s.click(colour, b.x, b.y)?;
-    Ok(json(serde_json::json!({ "click": outcome, "calibration": s.view() })))
+    Ok(json(
+        serde_json::json!({ "click": outcome, "calibration": s.view() }),
+    ))
 }
 
 #[derive(Deserialize)]
@@ -315,7 +372,9 @@ async fn set_plate(State(st): State<AppState>, body: Bytes) -> Result<Response, 
 async fn save(State(st): State<AppState>) -> Result<Response, ApiError> {
     let mut s = session(&st)?;
     let out = s.save()?;
-    Ok(json(serde_json::json!({ "saved": out, "calibration": s.view() })))
+    Ok(json(
+        serde_json::json!({ "saved": out, "calibration": s.view() }),
+    ))
 }
 
 async fn reload(State(st): State<AppState>) -> Result<Response, ApiError> {
@@ -326,7 +385,10 @@ async fn reload(State(st): State<AppState>) -> Result<Response, ApiError> {
 
 async fn use_live_frame(State(st): State<AppState>) -> Result<Response, ApiError> {
     let frame = st.hub.latest_frame().ok_or_else(|| {
-        ApiError::new(StatusCode::CONFLICT, "the live source has not produced a frame image yet")
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "the live source has not produced a frame image yet",
+        )
     })?;
     let origin = match st.hub.latest() {
         Some(p) => format!("live frame {}", p.frame),
@@ -389,5 +451,223 @@ async fn socket_loop(mut socket: WebSocket, st: AppState) {
                 Some(Ok(_)) => {}
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::body::Body;
+    use axum::http::Request;
+    use http_body_util::BodyExt;
+    use tower::ServiceExt;
+
+    fn app(dir: &str) -> (App, PathBuf) {
+        let d =
+            std::env::temp_dir().join(format!("touchline-web-srv-{dir}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let path = d.join("cal.toml");
+        let app = App::new(path.clone(), Calibration::default());
+        // 20 x 10: yellow left half, grey right half.
+        let mut rgb = Vec::new();
+        for _ in 0..10 {
+            for x in 0..20 {
+                rgb.extend_from_slice(if x < 10 {
+                    &[230, 210, 30]
+                } else {
+                    &[90, 90, 90]
+                });
+            }
+        }
+        app.set_calibration_frame(Frame::new(20, 10, rgb).unwrap(), "test".into());
+        (app, path)
+    }
+
+    async fn call(
+        app: &App,
+        method: &str,
+        uri: &str,
+        body: &str,
+    ) -> (StatusCode, Vec<u8>, axum::http::HeaderMap) {
+        let req = Request::builder()
+            .method(method)
+            .uri(uri)
+            .body(Body::from(body.to_string()))
+            .unwrap();
+        let resp = app.router().oneshot(req).await.unwrap();
+        let status = resp.status();
+        let headers = resp.headers().clone();
+        let bytes = resp
+            .into_body()
+            .collect()
+            .await
+            .unwrap()
+            .to_bytes()
+            .to_vec();
+        (status, bytes, headers)
+    }
+
+    fn error_of(bytes: &[u8]) -> String {
+        let v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
+        v["error"].as_str().unwrap().to_string()
+    }
+
+    #[tokio::test]
+    async fn pages_and_assets_are_served_from_the_binary() {
+        let (app, _) = app("assets");
+        let (s, body, _) = call(&app, "GET", "/", "").await;
+        assert_eq!(s, StatusCode::OK);
+        assert!(String::from_utf8(body).unwrap().contains("/assets/live.js"));
+        let (s, body, _) = call(&app, "GET", "/calibrate", "").await;
+        assert_eq!(s, StatusCode::OK);
+        assert!(
+            String::from_utf8(body)
+                .unwrap()
+                .contains("/assets/calibrate.js")
+        );
+        for (name, _, _) in assets::FILES {
+            let (s, body, h) = call(&app, "GET", &format!("/assets/{name}"), "").await;
+            assert_eq!(s, StatusCode::OK, "{name}");
+            assert!(!body.is_empty(), "{name} is empty");
+            assert!(
+                h[header::CONTENT_TYPE]
+                    .to_str()
+                    .unwrap()
+                    .starts_with("text/")
+            );
+        }
+        let (s, body, _) = call(&app, "GET", "/assets/nope.js", "").await;
+        assert_eq!(s, StatusCode::NOT_FOUND);
+        assert!(error_of(&body).contains("nope.js"));
+        // Nothing is fetched from elsewhere.
+        for (_, _, text) in assets::FILES {
+            assert!(!text.contains("https://") && !text.contains("http://"));
+        }
+        assert!(!assets::INDEX_HTML.contains("http") && !assets::CALIBRATE_HTML.contains("http"));
+    }
+
+    #[tokio::test]
+    async fn bad_input_gets_clear_errors() {
+        let (app, path) = app("bad");
+        let cases = [
+            (
+                "POST",
+                "/api/calibration/click",
+                "{not json",
+                "bad JSON body",
+            ),
+            (
+                "POST",
+                "/api/calibration/click",
+                r#"{"colour":"mauve","x":1,"y":1}"#,
+                "unknown colour",
+            ),
+            (
+                "POST",
+                "/api/calibration/click",
+                r#"{"colour":"red","x":100,"y":1}"#,
+                "off the 20x10 image",
+            ),
+            (
+                "POST",
+                "/api/calibration/click",
+                r#"{"colour":"blue","x":3,"y":3}"#,
+                "not on blue",
+            ),
+            (
+                "PUT",
+                "/api/calibration/colours/red",
+                r#"{"min":[0,0,0],"max":[10,999,255]}"#,
+                "S and V 0..255",
+            ),
+            (
+                "PUT",
+                "/api/calibration/colours/red",
+                r#"{"min":[0,-1,0],"max":[10,9,255]}"#,
+                "bad JSON body",
+            ),
+            (
+                "PUT",
+                "/api/calibration/plate",
+                r#"{"heading_offset_deg":1000}"#,
+                "between -180 and 180",
+            ),
+            (
+                "PUT",
+                "/api/calibration/corners",
+                r#"{"corners_px":[[0,0],[1,0]]}"#,
+                "bad JSON body",
+            ),
+            (
+                "PUT",
+                "/api/calibration/corners",
+                r#"{"corners_px":[[0,0],[19,0],[19,9],[0,99]]}"#,
+                "off the 20x10 image",
+            ),
+            (
+                "POST",
+                "/api/control",
+                r#"{"cmd":"pause"}"#,
+                "no match source",
+            ),
+            (
+                "POST",
+                "/api/control",
+                r#"{"cmd":"speed","value":1e9}"#,
+                "out of range",
+            ),
+        ];
+        for (method, uri, body, want) in cases {
+            let (s, bytes, _) = call(&app, method, uri, body).await;
+            assert!(s.is_client_error(), "{uri} {body}: {s}");
+            let e = error_of(&bytes);
+            assert!(e.contains(want), "{uri} {body}: {e:?} lacks {want:?}");
+        }
+        let (s, _, _) = call(&app, "GET", "/api/calibration/mask.png?colour=teal", "").await;
+        assert_eq!(s, StatusCode::BAD_REQUEST);
+        assert!(!path.exists(), "a bad request wrote the file");
+    }
+
+    #[tokio::test]
+    async fn click_mask_and_save_through_the_api() {
+        let (app, path) = app("flow");
+        let (s, _, h) = call(&app, "GET", "/api/calibration/mask.png?colour=yellow", "").await;
+        assert_eq!(s, StatusCode::OK);
+        assert_eq!(h["x-mask-pixels"], "100");
+        let (s, body, _) = call(
+            &app,
+            "POST",
+            "/api/calibration/click",
+            r#"{"colour":"yellow","x":4.6,"y":5.2}"#,
+        )
+        .await;
+        assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+        let v: serde_json::Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(v["click"]["pixels"], 9);
+        assert_eq!(v["calibration"]["dirty"], true);
+        let (s, _, _) = call(
+            &app,
+            "PUT",
+            "/api/calibration/colours/yellow",
+            r#"{"min":[24,250,0],"max":[36,255,255]}"#,
+        )
+        .await;
+        assert_eq!(s, StatusCode::OK);
+        let (_, _, h) = call(&app, "GET", "/api/calibration/mask.png?colour=yellow", "").await;
+        assert_eq!(h["x-mask-pixels"], "0");
+        let (s, body, _) = call(&app, "POST", "/api/calibration/save", "").await;
+        assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+        let saved = Calibration::load(&path).unwrap();
+        assert_eq!(saved.colour(vision::ColourName::Yellow).min, [24, 250, 0]);
+        let (s, body, _) = call(&app, "GET", "/api/calibration/frame.png", "").await;
+        assert_eq!(s, StatusCode::OK);
+        assert_eq!(image::load_from_memory(&body).unwrap().width(), 20);
+        let (s, body, _) = call(&app, "GET", "/api/calibration/detections", "").await;
+        assert_eq!(s, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+        let (s, _, _) = call(&app, "POST", "/api/calibration/use-live-frame", "").await;
+        assert_eq!(s, StatusCode::CONFLICT);
+        let (s, _, _) = call(&app, "GET", "/api/tick", "").await;
+        assert_eq!(s, StatusCode::NOT_FOUND);
     }
 }

@@ -126,7 +126,7 @@ pub trait FrameSource: Send {
     }
 
     /// Number of frames, if known.
-    fn len(&self) -> Option<u64> {
+    fn frame_count(&self) -> Option<u64> {
         None
     }
 
@@ -305,7 +305,7 @@ impl FrameSource for ReplaySource {
         Ok(())
     }
 
-    fn len(&self) -> Option<u64> {
+    fn frame_count(&self) -> Option<u64> {
         Some(self.ticks.len() as u64)
     }
 
@@ -336,7 +336,7 @@ mod tests {
     fn replay_plays_in_order_seeks_and_ends() {
         let text = "# comment\n{\"frame\":0,\"time_ms\":0}\n\n{\"type\":\"tick\",\"frame\":1,\"time_ms\":40,\"score\":{\"yellow\":1,\"blue\":0}}\n{\"frame\":2,\"time_ms\":80}\n";
         let mut r = ReplaySource::parse(text, Path::new("r.jsonl")).unwrap();
-        assert_eq!(r.len(), Some(3));
+        assert_eq!(r.frame_count(), Some(3));
         assert_eq!(r.next_tick().unwrap().unwrap().info.frame, 0);
         let t = r.next_tick().unwrap().unwrap();
         assert_eq!(t.info.score.yellow, 1);
@@ -371,9 +371,11 @@ mod tests {
 
     #[test]
     fn replay_with_missing_image_is_an_error_not_a_panic() {
-        let mut r =
-            ReplaySource::parse("{\"frame\":0,\"image\":\"nope.png\"}\n", Path::new("/nonexistent/r.jsonl"))
-                .unwrap();
+        let mut r = ReplaySource::parse(
+            "{\"frame\":0,\"image\":\"nope.png\"}\n",
+            Path::new("/nonexistent/r.jsonl"),
+        )
+        .unwrap();
         assert!(r.next_tick().is_err());
     }
 }

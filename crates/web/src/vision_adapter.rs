@@ -21,13 +21,25 @@ fn rgb_frame(frame: &Frame) -> Result<RgbFrame<'_>, String> {
 /// The colour's mask over the whole frame as vision classifies it (its
 /// lookup table after its default smoothing): 255 inside, 0 outside; and the
 /// number of pixels inside.
-pub fn mask(frame: &Frame, cal: &Calibration, colour: ColourName) -> Result<(Vec<u8>, usize), String> {
+pub fn mask(
+    frame: &Frame,
+    cal: &Calibration,
+    colour: ColourName,
+) -> Result<(Vec<u8>, usize), String> {
     let f = rgb_frame(frame)?;
     let (w, h) = (f.width(), f.height());
     let lut = ColourLut::new(cal);
     let mut seg = Segmenter::new();
     let rows = vec![(0u16, w as u16); h];
-    seg.segment(f.data(), w, h, &rows, &lut, DetectorParams::default().smoothing, u32::MAX);
+    seg.segment(
+        f.data(),
+        w,
+        h,
+        &rows,
+        &lut,
+        DetectorParams::default().smoothing,
+        u32::MAX,
+    );
     let bit = colour_bit(colour);
     let mut out = vec![0u8; w * h];
     let mut count = 0;
@@ -87,8 +99,15 @@ pub fn click_pixel(frame: &Frame, x: f64, y: f64) -> Result<(i64, i64), String> 
 pub fn fit_colour(colour: ColourName, clicks: &[ClickRecord]) -> Result<ClickOutcome, String> {
     let mut groups: Vec<(&Frame, Vec<Click>)> = Vec::new();
     for c in clicks {
-        let click = Click { colour, x: c.x, y: c.y };
-        match groups.iter_mut().find(|(f, _)| Arc::ptr_eq(&f.rgb, &c.frame.rgb)) {
+        let click = Click {
+            colour,
+            x: c.x,
+            y: c.y,
+        };
+        match groups
+            .iter_mut()
+            .find(|(f, _)| Arc::ptr_eq(&f.rgb, &c.frame.rgb))
+        {
             Some((_, v)) => v.push(click),
             None => groups.push((&c.frame, vec![click])),
         }
@@ -175,7 +194,11 @@ mod tests {
     }
 
     fn rec(frame: &Frame, x: i64, y: i64) -> ClickRecord {
-        ClickRecord { frame: frame.clone(), x, y }
+        ClickRecord {
+            frame: frame.clone(),
+            x,
+            y,
+        }
     }
 
     #[test]
@@ -204,7 +227,11 @@ mod tests {
         let f = solid(4, 4, [30, 30, 220]);
         let e = fit_colour(ColourName::Yellow, &[rec(&f, 1, 1)]).unwrap_err();
         assert!(e.contains("not on yellow"), "{e}");
-        assert!(click_pixel(&f, 4.0, 1.0).unwrap_err().contains("off the 4x4 image"));
+        assert!(
+            click_pixel(&f, 4.0, 1.0)
+                .unwrap_err()
+                .contains("off the 4x4 image")
+        );
         assert!(click_pixel(&f, -0.6, 1.0).is_err());
         assert!(click_pixel(&f, f64::NAN, 1.0).is_err());
         assert_eq!(click_pixel(&f, 3.4, 0.2), Ok((3, 0)));
@@ -225,7 +252,10 @@ mod tests {
 
     #[test]
     fn join_keeps_wrapping_hues_together() {
-        let r = |h0, h1| HsvRange { min: [h0, 100, 100], max: [h1, 255, 255] };
+        let r = |h0, h1| HsvRange {
+            min: [h0, 100, 100],
+            max: [h1, 255, 255],
+        };
         // red: 170..178 joined with 2..8 (past 180) is 170..188
         let j = join(r(170, 178), r(2, 8), 165);
         assert_eq!((j.min[0], j.max[0]), (170, 188));

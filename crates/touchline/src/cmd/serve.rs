@@ -64,7 +64,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     }
     let addr = SocketAddr::new(args.bind, args.port);
     app.serve(addr, |bound| {
-        println!("touchline: serving on http://{bound}/ (calibration page: http://{bound}/calibrate)");
+        println!(
+            "touchline: serving on http://{bound}/ (calibration page: http://{bound}/calibrate)"
+        );
         let _ = std::io::stdout().flush();
     })
     .with_context(|| format!("serving on {addr}"))?;
