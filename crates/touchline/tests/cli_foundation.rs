@@ -166,3 +166,32 @@ fn firmware_trace_running_at_until() {
         .contains("--robot")
     );
 }
+
+#[test]
+fn firmware_trace_sequence_dedupe() {
+    // The same `seq 7; wait 500` twice (a resend after a lost ack).
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "firmware",
+            "trace",
+            "--at",
+            "0:0e070000f401",
+            "--at",
+            "100:0e070000f401",
+            "--until",
+            "1000",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let out = ok(&args(&[]));
+    assert_eq!(out.lines().filter(|l| l.contains("\"ack\"")).count(), 2);
+    let cmds: Vec<&str> = out.lines().filter(|l| l.contains("\"op\"")).collect();
+    assert_eq!(cmds.len(), 1);
+    assert!(cmds[0].contains("\"outcome\":\"done\""));
+    // Strict 2016: the resend replaces the running wait.
+    let out = ok(&args(&["--no-dedupe"]));
+    let cmds: Vec<&str> = out.lines().filter(|l| l.contains("\"op\"")).collect();
+    assert_eq!(cmds.len(), 2);
+    assert!(cmds[0].contains("\"outcome\":\"replaced\""));
+}

@@ -19,6 +19,17 @@ const BITS_PER_BYTE: u64 = 10;
 #[derive(Subcommand)]
 pub enum FirmwareCmd {
     /// Deliver programs at given times and print the low-level commands and acks as JSON lines.
+    ///
+    /// Each program goes to the robot as a complete radio packet, byte by byte
+    /// at 115200 baud (10 bits a byte); the core is polled every 1 ms on the
+    /// host model robot. Lines, in time order:
+    /// `{"start_ms","end_ms","op","arg","interruptible","outcome"}` per started
+    /// low-level command and `{"ack_ms","ack"}` per ack sent. `op` is one of
+    /// wait, brake, open_grabbers, close_slow, close_fast, kick, move, spin,
+    /// speed, nop; `arg` in its own units (ms, mm, arc-minutes, 0-255; 0 for
+    /// nop); `outcome` done, timed_out, replaced or running (then `end_ms` is
+    /// null). Refused and duplicate programs are noted on stderr.
+    #[command(verbatim_doc_comment)]
     Trace(TraceArgs),
 }
 
