@@ -268,6 +268,8 @@ mod lensfit {
         let c = fit.camera;
         eprintln!("synthetic fit: {c:?} rms {:.4}", fit.rms);
         assert!(fit.rms < 0.15, "rms {}", fit.rms);
+        // tilted views pin the focal length down
+        assert!(fit.std_dev[0] < 0.01 * c.fx, "fx +- {}", fit.std_dev[0]);
         assert!((c.fx - cam.fx).abs() < 0.01 * cam.fx, "fx {}", c.fx);
         assert!((c.fy - cam.fy).abs() < 0.01 * cam.fy, "fy {}", c.fy);
         assert!((c.cx - cam.cx).abs() < 3.0, "cx {}", c.cx);
@@ -421,6 +423,7 @@ mod lensfit {
         held.fixed[0] = true;
         held.fixed[1] = true;
         let fit_held = calibrate(&board_points(PATTERN, 1.0), &views, 640, 480, &held).unwrap();
+        eprintln!("standard deviations of the free fit: {:?}", cal.fit.std_dev);
         eprintln!(
             "fx, fy held at the 2016 values: rms {:.5} px, {:?}",
             fit_held.rms, fit_held.camera

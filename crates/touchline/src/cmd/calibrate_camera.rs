@@ -128,12 +128,30 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
         fit.iterations,
         started.elapsed().as_secs_f64()
     );
-    println!("  fx = {:.3}  fy = {:.3}", c.fx, c.fy);
-    println!("  cx = {:.3}  cy = {:.3}", c.cx, c.cy);
+    let sd = &fit.std_dev;
+    println!(
+        "  fx = {:.3} (+- {:.3})  fy = {:.3} (+- {:.3})",
+        c.fx, sd[0], c.fy, sd[1]
+    );
+    println!(
+        "  cx = {:.3} (+- {:.3})  cy = {:.3} (+- {:.3})",
+        c.cx, sd[2], c.cy, sd[3]
+    );
     println!(
         "  distortion = [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   # k1 k2 p1 p2 k3",
         c.k1, c.k2, c.p1, c.p2, c.k3
     );
+    println!(
+        "            +- [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   (standard deviations)",
+        sd[4], sd[5], sd[6], sd[7], sd[8]
+    );
+    if !(sd[0] < 0.05 * c.fx && sd[1] < 0.05 * c.fy) {
+        println!(
+            "warning: these views determine the focal length only loosely (standard deviation \
+             above 5 %): the boards are all nearly parallel to the image; views with the board \
+             tilted (30 degrees or more) pin it down"
+        );
+    }
     let (worst_i, worst) = fit
         .per_view_rms
         .iter()

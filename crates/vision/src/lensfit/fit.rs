@@ -64,6 +64,11 @@ pub struct Fit {
     pub per_view_rms: Vec<f64>,
     /// Levenberg-Marquardt iterations (both stages).
     pub iterations: usize,
+    /// Standard deviation of each intrinsic parameter (fx, fy, cx, cy, k1,
+    /// k2, p1, p2, k3) from the final normal equations and the residual
+    /// variance; 0 for fixed parameters, NaN when the equations are
+    /// singular. Large values mean the views do not determine that value.
+    pub std_dev: [f64; N_INTRINSICS],
 }
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -458,13 +463,48 @@ fn refine_from(
         total += ss;
         count += v.len();
     }
+    let std_dev = standard_deviations(object, views, &g, &poses, &options.fixed, total);
     Ok(Fit {
         camera: cam,
         poses,
         rms: (total / count as f64).sqrt(),
         per_view_rms: per_view,
         iterations: it,
+        std_dev,
     })
+}
+
+/// sqrt(diag((J^T J)^-1) * cost / (residuals - parameters)) for the free
+/// intrinsics.
+fn standard_deviations(
+    object: &[[f64; 2]],
+    views: &[Vec<[f64; 2]>],
+    g: &[f64; N_INTRINSICS],
+    poses: &[Pose],
+    fixed: &[bool; N_INTRINSICS],
+    cost: f64,
+) -> [f64; N_INTRINSICS] {
+    let free: Vec<usize> = (0..N_INTRINSICS).filter(|&i| !fixed[i]).collect();
+    let n = free.len() + 6 * views.len();
+    let m = 2 * object.len() * views.len();
+    let mut out = [0.0; N_INTRINSICS];
+    let Some((a, _)) = normal_equations(object, views, g, poses, &free) else {
+        return out.map(|_| f64::NAN);
+    };
+    let variance = if m > n {
+        cost / (m - n) as f64
+    } else {
+        f64::NAN
+    };
+    for (c, &gi) in free.iter().enumerate() {
+        let mut e = vec![0.0; n];
+        e[c] = 1.0;
+        out[gi] = match cholesky_solve(&a, n, &e) {
+            Some(x) if x[c] >= 0.0 => (x[c] * variance).sqrt(),
+            _ => f64::NAN,
+        };
+    }
+    out
 }
 
 /// (projected - observed), x then y per point.
@@ -534,72 +574,11 @@ fn lm(
     }
     let mut lambda = 1e-3;
     let mut iterations = 0;
-    let step_of = |v: f64| 1e-6 * v.abs().max(1e-2);
     while iterations < max_iterations {
         iterations += 1;
-        // normal equations
-        let mut a = vec![0.0; n * n];
-        let mut grad = vec![0.0; n];
-        let cam = camera_of(g);
-        let mut broken = false;
-        for (vi, (view, pose)) in views.iter().zip(poses.iter()).enumerate() {
-            let Some(r0) = residuals(&cam, pose, object, view) else {
-                broken = true;
-                break;
-            };
-            let m = r0.len();
-            // columns: free intrinsics then the 6 pose parameters
-            let mut cols: Vec<Vec<f64>> = Vec::with_capacity(nf + 6);
-            for &gi in &free {
-                let h = step_of(g[gi]);
-                let mut gp = *g;
-                gp[gi] += h;
-                let mut gm = *g;
-                gm[gi] -= h;
-                let (rp, rm) = (
-                    residuals(&camera_of(&gp), pose, object, view),
-                    residuals(&camera_of(&gm), pose, object, view),
-                );
-                match (rp, rm) {
-                    (Some(rp), Some(rm)) => {
-                        cols.push((0..m).map(|k| (rp[k] - rm[k]) / (2.0 * h)).collect())
-                    }
-                    _ => cols.push(vec![0.0; m]),
-                }
-            }
-            for k in 0..6 {
-                let h = step_of(pose_param(pose, k));
-                let mut pp = *pose;
-                *pose_param_mut(&mut pp, k) += h;
-                let mut pm = *pose;
-                *pose_param_mut(&mut pm, k) -= h;
-                match (
-                    residuals(&cam, &pp, object, view),
-                    residuals(&cam, &pm, object, view),
-                ) {
-                    (Some(rp), Some(rm)) => {
-                        cols.push((0..m).map(|q| (rp[q] - rm[q]) / (2.0 * h)).collect())
-                    }
-                    _ => cols.push(vec![0.0; m]),
-                }
-            }
-            let index = |c: usize| if c < nf { c } else { nf + 6 * vi + (c - nf) };
-            for c1 in 0..nf + 6 {
-                let i1 = index(c1);
-                grad[i1] += cols[c1].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
-                for c2 in c1..nf + 6 {
-                    let i2 = index(c2);
-                    let v: f64 = cols[c1].iter().zip(&cols[c2]).map(|(x, y)| x * y).sum();
-                    a[i1 * n + i2] += v;
-                    if i1 != i2 {
-                        a[i2 * n + i1] += v;
-                    }
-                }
-            }
-        }
-        if broken {
+        let Some((a, grad)) = normal_equations(object, views, g, poses, &free) else {
             break;
-        }
+        };
         let max_diag = (0..n).map(|i| a[i * n + i]).fold(0.0f64, f64::max);
         let floor = 1e-12 * max_diag.max(1e-300);
         let mut improved = false;
@@ -648,4 +627,76 @@ fn lm(
         }
     }
     iterations
+}
+
+/// Normal equations J^T J and gradient J^T r at the current parameters
+/// (free intrinsics first, then 6 per view), with numeric (central
+/// difference) Jacobians assembled view by view. `None` if a point is
+/// behind the camera.
+fn normal_equations(
+    object: &[[f64; 2]],
+    views: &[Vec<[f64; 2]>],
+    g: &[f64; N_INTRINSICS],
+    poses: &[Pose],
+    free: &[usize],
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let nf = free.len();
+    let n = nf + 6 * views.len();
+    let step_of = |v: f64| 1e-6 * v.abs().max(1e-2);
+    let mut a = vec![0.0; n * n];
+    let mut grad = vec![0.0; n];
+    let cam = camera_of(g);
+    for (vi, (view, pose)) in views.iter().zip(poses.iter()).enumerate() {
+        let r0 = residuals(&cam, pose, object, view)?;
+        let m = r0.len();
+        // columns: free intrinsics then the 6 pose parameters
+        let mut cols: Vec<Vec<f64>> = Vec::with_capacity(nf + 6);
+        for &gi in free {
+            let h = step_of(g[gi]);
+            let mut gp = *g;
+            gp[gi] += h;
+            let mut gm = *g;
+            gm[gi] -= h;
+            let (rp, rm) = (
+                residuals(&camera_of(&gp), pose, object, view),
+                residuals(&camera_of(&gm), pose, object, view),
+            );
+            match (rp, rm) {
+                (Some(rp), Some(rm)) => {
+                    cols.push((0..m).map(|k| (rp[k] - rm[k]) / (2.0 * h)).collect())
+                }
+                _ => cols.push(vec![0.0; m]),
+            }
+        }
+        for k in 0..6 {
+            let h = step_of(pose_param(pose, k));
+            let mut pp = *pose;
+            *pose_param_mut(&mut pp, k) += h;
+            let mut pm = *pose;
+            *pose_param_mut(&mut pm, k) -= h;
+            match (
+                residuals(&cam, &pp, object, view),
+                residuals(&cam, &pm, object, view),
+            ) {
+                (Some(rp), Some(rm)) => {
+                    cols.push((0..m).map(|q| (rp[q] - rm[q]) / (2.0 * h)).collect())
+                }
+                _ => cols.push(vec![0.0; m]),
+            }
+        }
+        let index = |c: usize| if c < nf { c } else { nf + 6 * vi + (c - nf) };
+        for c1 in 0..nf + 6 {
+            let i1 = index(c1);
+            grad[i1] += cols[c1].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
+            for c2 in c1..nf + 6 {
+                let i2 = index(c2);
+                let v: f64 = cols[c1].iter().zip(&cols[c2]).map(|(x, y)| x * y).sum();
+                a[i1 * n + i2] += v;
+                if i1 != i2 {
+                    a[i2 * n + i1] += v;
+                }
+            }
+        }
+    }
+    Some((a, grad))
 }
