@@ -44,6 +44,9 @@ const CHECKSUM_MEMORY: Duration = Duration::from_secs(3);
 /// (only reachable when thousands of programs are sent within
 /// `CHECKSUM_MEMORY`).
 const MAX_SEQ_ATTEMPTS: u32 = 64;
+/// Reads per `poll` at most (256 bytes each: far more than 115200 baud
+/// delivers between two polls).
+const MAX_READS_PER_POLL: usize = 64;
 
 /// Manager settings. [`Default`] gives the 2016 behaviour plus sequence
 /// numbers.
@@ -476,7 +479,8 @@ impl<L: Link> CommsManager<L> {
     pub fn poll(&mut self, now: Duration) -> Result<(), LinkError> {
         let mut result = Ok(());
         let mut buf = [0u8; 256];
-        loop {
+        // Bounded: a link that never runs dry cannot stall the caller.
+        for _ in 0..MAX_READS_PER_POLL {
             match self.link.read(&mut buf, now) {
                 Ok(0) => break,
                 Ok(n) => {
