@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::Args;
 use vision::lensfit::{self, FitOptions, PatternSize};
 
@@ -58,8 +58,22 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
     if args.images.is_empty() {
         bail!("no images given: touchline calibrate camera --calibration FILE IMAGES...");
     }
-    // check the file before the work: an unreadable or invalid file fails now
-    lensfit::read_calibration_table(&args.calibration)?;
+    // check the file before the work: an unreadable or invalid file, or a
+    // missing directory, fails now
+    lensfit::read_calibration_table(&args.calibration).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if !args.dry_run {
+        let dir = match args.calibration.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !dir.is_dir() {
+            bail!(
+                "cannot write {}: directory {} does not exist",
+                args.calibration.display(),
+                dir.display()
+            );
+        }
+    }
     let started = Instant::now();
     let mut options = FitOptions::default();
     if args.fix_k3 {
@@ -93,8 +107,7 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
             );
         }
         Err(e) => {
-            return Err(anyhow::Error::new(e)
-                .context(format!("{} not changed", args.calibration.display())));
+            bail!("{e}; {} not changed", args.calibration.display());
         }
     };
     let fit = &cal.fit;
@@ -169,7 +182,7 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
         println!("dry run: {} not written", args.calibration.display());
     } else {
         lensfit::write_camera_section(&args.calibration, &cal.camera_config())
-            .with_context(|| format!("calibration not saved to {}", args.calibration.display()))?;
+            .map_err(|e| anyhow::anyhow!("{e}; calibration not saved"))?;
         println!("wrote [camera] to {}", args.calibration.display());
     }
     Ok(ExitCode::SUCCESS)
