@@ -254,6 +254,11 @@ pub fn palette_thresholds(p: &RenderParams) -> Vec<(ColourName, HsvRange)> {
         .iter()
         .map(|(_, c)| rgb_to_hsv(adjust(*c, p)))
         .collect();
+    // saturated background colours the ranges must also keep clear of
+    let others: Vec<f32> = [palette::WOOD, palette::WOOD_FACE, palette::PLATE]
+        .iter()
+        .map(|c| rgb_to_hsv(adjust(*c, p))[0])
+        .collect();
     let hue_gap = |a: f32, b: f32| {
         let d = (a - b).abs();
         d.min(180.0 - d)
@@ -266,6 +271,7 @@ pub fn palette_thresholds(p: &RenderParams) -> Vec<(ColourName, HsvRange)> {
             let nearest = (0..colours.len())
                 .filter(|&j| j != i)
                 .map(|j| hue_gap(h, hsv[j][0]))
+                .chain(others.iter().map(|&o| hue_gap(h, o)))
                 .fold(f32::MAX, f32::min);
             let margin = (nearest / 2.0 - 1.0).clamp(2.0, 10.0);
             let (mut lo, mut hi) = (h - margin, h + margin);
