@@ -12,7 +12,7 @@ fn main() {
         .unwrap_or(2);
     for l in common::labels() {
         let img = common::load(&l.image);
-        let cal = common::calibrate(&l, &img, per);
+        let cal = common::calibrate_from(&l, &img, per, std::env::var("REVERSE").is_ok());
         let mut params = vision::DetectorParams::default();
         match std::env::var("SMOOTH").as_deref() {
             Ok("none") => params.smoothing = vision::Smoothing::None,

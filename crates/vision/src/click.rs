@@ -5,8 +5,9 @@
 //! and brightness for the hue to mean something. The kept pixels of all
 //! clicks on one colour give its thresholds: hue from their spread plus
 //! [`HUE_MARGIN`] (kept inside the built-in range), S and V minimum at
-//! [`SV_MARGIN`] of the smallest seen (the click hits a dot's core; its rim,
-//! blurred edges and twins in darker corners of the pitch are duller), S and
+//! [`V_MARGIN`] of the smallest V seen (the click hits a dot's core; its rim,
+//! blurred edges and twins in darker corners of the pitch are duller;
+//! [`S_MARGIN`] for S), S and
 //! V maximum 255 as in 2016.
 
 use std::collections::BTreeMap;
@@ -18,8 +19,11 @@ use crate::frame::RgbFrame;
 /// Hue margin added each side of the clicked pixels' hues (OpenCV units:
 /// 2 degrees each).
 pub const HUE_MARGIN: u16 = 6;
-/// S and V minimum = this fraction of the smallest S and V clicked.
-pub const SV_MARGIN: f64 = 0.65;
+/// S minimum = this fraction of the smallest S clicked (dots far from the
+/// lights are paler: the 2016 frames have centre dots from S 60 to S 160).
+pub const S_MARGIN: f64 = 0.5;
+/// V minimum = this fraction of the smallest V clicked.
+pub const V_MARGIN: f64 = 0.65;
 /// A clicked pixel needs at least this saturation and value to count.
 pub const MIN_SAMPLE_S: u16 = 40;
 pub const MIN_SAMPLE_V: u16 = 60;
@@ -189,8 +193,8 @@ pub fn fit_clicks(
             let range = HsvRange {
                 min: [
                     h0,
-                    (s_min as f64 * SV_MARGIN).floor() as u16,
-                    (v_min as f64 * SV_MARGIN).floor() as u16,
+                    (s_min as f64 * S_MARGIN).floor() as u16,
+                    (v_min as f64 * V_MARGIN).floor() as u16,
                 ],
                 max: [h1, 255, 255],
             };
@@ -306,8 +310,8 @@ mod tests {
         assert_eq!(fit.pixels, 9);
         assert_eq!(fit.range.min[0], h - HUE_MARGIN);
         assert_eq!(fit.range.max[0], (h + HUE_MARGIN).min(185));
-        assert_eq!(fit.range.min[1], (s as f64 * SV_MARGIN) as u16);
-        assert_eq!(fit.range.min[2], (v as f64 * SV_MARGIN) as u16);
+        assert_eq!(fit.range.min[1], (s as f64 * S_MARGIN) as u16);
+        assert_eq!(fit.range.min[2], (v as f64 * V_MARGIN) as u16);
         assert!(fit.range.contains(h, s, v));
         // the corner click keeps only the 4 pixels inside the image
         let fits = fit_clicks(&f, &["pink=0,0".parse().unwrap()]).unwrap();

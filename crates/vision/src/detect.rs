@@ -6,8 +6,9 @@
 
 use std::collections::HashMap;
 
-use crate::calibration::{Calibration, ColourName, Geometry};
+use crate::calibration::{Calibration, ColourName, Geometry, HsvRange};
 use crate::colour::ColourLut;
+use crate::colour::rgb_to_hsv;
 use crate::frame::{RgbFrame, VisionError};
 use crate::segment::{Blob, Segmenter, Smoothing};
 use crate::types::{BallDetection, Detections, RobotDetection, Role, Team};
@@ -329,7 +330,7 @@ impl Detector {
                 if !fg.on_pitch(cc) {
                     continue;
                 }
-                if let Some(cand) = identify(
+                let base = identify(
                     team,
                     c,
                     &pinks,
@@ -337,9 +338,61 @@ impl Detector {
                     half,
                     dd,
                     s2,
-                    p,
                     self.cal.plate.heading_offset_deg,
-                ) {
+                );
+                let mut best = base;
+                if best.as_ref().is_none_or(|b| b.confidence < 0.5) {
+                    // marker dots merged into one large blob (blur, a white
+                    // line under the plate, the plate itself): split them
+                    // with stricter thresholds inside the window
+                    let win = window_rect(cc, half + 2.0, w, h);
+                    for (colour, list) in [(ColourName::Pink, &pinks), (ColourName::Green, &greens)]
+                    {
+                        let big = col(colour).iter().any(|b| {
+                            !sized(b, p.marker_area)
+                                && b.area as f64 > p.marker_area.1 * s2 * 0.5
+                                && intersects(b, win)
+                        }) || col(colour).iter().any(|b| {
+                            (b.width() as f64 > max_side || b.height() as f64 > max_side)
+                                && intersects(b, win)
+                        });
+                        if !big {
+                            continue;
+                        }
+                        let range = self.cal.colour(colour);
+                        for k in 1..=4u16 {
+                            let mut r = range;
+                            r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
+                            r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
+                            let local: Vec<Blob> = local_blobs(&frame, win, r, colour)
+                                .into_iter()
+                                .filter(|b| sized(b, p.marker_area))
+                                .chain(list.iter().copied().filter(|b| !intersects(b, win)))
+                                .collect();
+                            let (pk, gr) = match colour {
+                                ColourName::Pink => (&local, &greens),
+                                _ => (&pinks, &local),
+                            };
+                            if let Some(mut cand) = identify(
+                                team,
+                                c,
+                                pk,
+                                gr,
+                                half,
+                                dd,
+                                s2,
+                                self.cal.plate.heading_offset_deg,
+                            ) {
+                                // less certain than dots found directly
+                                cand.confidence *= 0.85;
+                                if best.as_ref().is_none_or(|b| cand.confidence > b.confidence) {
+                                    best = Some(cand);
+                                }
+                            }
+                        }
+                    }
+                }
+                if let Some(cand) = best {
                     cands.push(cand);
                 }
             }
@@ -429,7 +482,6 @@ fn identify(
     half: f64,
     dd: f64,
     s2: f64,
-    p: &DetectorParams,
     heading_offset_deg: f64,
 ) -> Option<PlateCandidate> {
     let cc = centroid(centre);
@@ -530,7 +582,6 @@ fn identify(
     let expected_area = 70.0 * s2;
     let r = centre.area as f64 / expected_area;
     conf *= (r.min(1.0 / r) * 2.0).clamp(0.4, 1.0);
-    let _ = p;
     Some(PlateCandidate {
         team,
         role,
@@ -541,6 +592,96 @@ fn identify(
         heading_deg,
         confidence: conf.clamp(0.0, 1.0),
     })
+}
+
+/// Inclusive pixel rectangle `(x0, y0, x1, y1)` of a square window.
+fn window_rect(c: [f64; 2], half: f64, w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let x0 = (c[0] - half).floor().max(0.0) as usize;
+    let y0 = (c[1] - half).floor().max(0.0) as usize;
+    let x1 = ((c[0] + half).ceil().max(0.0) as usize).min(w - 1);
+    let y1 = ((c[1] + half).ceil().max(0.0) as usize).min(h - 1);
+    (x0, y0, x1, y1)
+}
+
+fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool {
+    (b.x_max as usize) >= x0
+        && (b.x_min as usize) <= x1
+        && (b.y_max as usize) >= y0
+        && (b.y_min as usize) <= y1
+}
+
+/// Blobs of one colour range inside a small rectangle, classified directly
+/// (HSV of the 3 x 3 binomial-smoothed pixel, no lookup table) and joined
+/// 8-connected by flood fill. For re-segmenting a plate's window.
+fn local_blobs(
+    frame: &RgbFrame<'_>,
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    range: HsvRange,
+    colour: ColourName,
+) -> Vec<Blob> {
+    let (w, h) = (frame.width(), frame.height());
+    let (rw, rh) = (x1 + 1 - x0, y1 + 1 - y0);
+    let data = frame.data();
+    let px = |x: usize, y: usize, ch: usize| data[(y * w + x) * 3 + ch] as u32;
+    let mut mask = vec![false; rw * rh];
+    for y in y0..=y1 {
+        let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for x in x0..=x1 {
+            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let mut rgb = [0u8; 3];
+            for (ch, out) in rgb.iter_mut().enumerate() {
+                let row = |yy: usize| px(xa, yy, ch) + 2 * px(x, yy, ch) + px(xb, yy, ch);
+                *out = ((row(ya) + 2 * row(y) + row(yb) + 8) >> 4) as u8;
+            }
+            let [hh, ss, vv] = rgb_to_hsv(rgb[0], rgb[1], rgb[2]);
+            mask[(y - y0) * rw + (x - x0)] = range.contains(hh, ss, vv);
+        }
+    }
+    let mut blobs = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..mask.len() {
+        if !mask[start] {
+            continue;
+        }
+        mask[start] = false;
+        stack.push(start);
+        let (mut area, mut sx, mut sy) = (0u32, 0usize, 0usize);
+        let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
+        while let Some(i) = stack.pop() {
+            let (lx, ly) = (i % rw, i / rw);
+            area += 1;
+            sx += lx;
+            sy += ly;
+            bx0 = bx0.min(lx);
+            by0 = by0.min(ly);
+            bx1 = bx1.max(lx);
+            by1 = by1.max(ly);
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (nx, ny) = (lx as i64 + dx, ly as i64 + dy);
+                    if nx >= 0 && ny >= 0 && (nx as usize) < rw && (ny as usize) < rh {
+                        let j = ny as usize * rw + nx as usize;
+                        if mask[j] {
+                            mask[j] = false;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        blobs.push(Blob {
+            colour,
+            area,
+            cx: x0 as f64 + sx as f64 / area as f64,
+            cy: y0 as f64 + sy as f64 / area as f64,
+            x_min: (x0 + bx0) as u16,
+            y_min: (y0 + by0) as u16,
+            x_max: (x0 + bx1) as u16,
+            y_max: (y0 + by1) as u16,
+        });
+    }
+    blobs.sort_by(|a, b| b.area.cmp(&a.area));
+    blobs
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use vision::RgbFrame;
 use vision::calibration::write_atomic;
-use vision::click::{Click, SV_MARGIN, fit_clicks, set_colours_in_toml};
+use vision::click::{Click, S_MARGIN, V_MARGIN, fit_clicks, set_colours_in_toml};
 
 #[derive(Args)]
 pub struct ColoursArgs {
@@ -43,13 +43,14 @@ pub fn run(a: ColoursArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot write {origin}"))?;
     for (c, f) in &fits {
         println!(
-            "{}: min = {:?}, max = {:?} (H from {} click(s), {} pixel(s); S/V min {:.0}% of the darkest clicked)",
+            "{}: min = {:?}, max = {:?} (from {} click(s), {} pixel(s); S min {:.0}%, V min {:.0}% of the dullest clicked)",
             c.name(),
             f.range.min,
             f.range.max,
             f.clicks,
             f.pixels,
-            SV_MARGIN * 100.0
+            S_MARGIN * 100.0,
+            V_MARGIN * 100.0
         );
     }
     println!("wrote {origin}");

@@ -119,8 +119,18 @@ pub fn colour_points(l: &Label) -> Vec<(ColourName, [f64; 2])> {
 
 /// Up to `per_colour` clicks per colour at the labels' positions.
 pub fn clicks_for(l: &Label, per_colour: usize) -> Vec<Click> {
+    clicks_from(l, per_colour, false)
+}
+
+/// As [`clicks_for`], taking the positions from the last label backwards
+/// when `reverse` (another choice of clicked dots).
+pub fn clicks_from(l: &Label, per_colour: usize, reverse: bool) -> Vec<Click> {
     let mut out: Vec<Click> = Vec::new();
-    for (c, p) in colour_points(l) {
+    let mut pts = colour_points(l);
+    if reverse {
+        pts.reverse();
+    }
+    for (c, p) in pts {
         if out.iter().filter(|k| k.colour == c).count() < per_colour {
             out.push(Click {
                 colour: c,
@@ -134,8 +144,17 @@ pub fn clicks_for(l: &Label, per_colour: usize) -> Vec<Click> {
 
 /// The default calibration with colours set from clicks on the frame.
 pub fn calibrate(l: &Label, img: &image::RgbImage, per_colour: usize) -> Calibration {
+    calibrate_from(l, img, per_colour, false)
+}
+
+pub fn calibrate_from(
+    l: &Label,
+    img: &image::RgbImage,
+    per_colour: usize,
+    reverse: bool,
+) -> Calibration {
     let frame = RgbFrame::from_image(img).unwrap();
-    let fits = fit_clicks(&frame, &clicks_for(l, per_colour)).unwrap();
+    let fits = fit_clicks(&frame, &clicks_from(l, per_colour, reverse)).unwrap();
     let mut cal = Calibration::default();
     for (c, f) in fits {
         cal.colours.insert(c, f.range);
