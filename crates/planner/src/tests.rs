@@ -917,3 +917,75 @@ fn grabber_effect_of_programs() {
         Some(Grabbers::Open)
     );
 }
+
+#[test]
+fn random_worlds_never_panic_and_send_at_most_one_program() {
+    use world::{Measurement, ObjectId, Role};
+    // A small deterministic generator (no extra dependencies).
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut num = |scale: f64| -> f64 {
+        match next() % 20 {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            _ => (next() % 100_000) as f64 / 100_000.0 * scale - scale * 0.1,
+        }
+    };
+    let params = PlannerParams::default();
+    let mut programs = 0;
+    for run in 0..200u64 {
+        let mut w = World::new(WorldParams::default(), Team::Yellow, Side::Left);
+        let mut attacker = Planner::attacker(DeviceId::ROBOT_2, params.clone());
+        let mut defender = Planner::defender(DeviceId::ROBOT_1, params.clone());
+        for frame in 0..20u64 {
+            let mut ms = Vec::new();
+            for team in [Team::Yellow, Team::Blue] {
+                for role in [Role::Pink, Role::Green] {
+                    if num(1.0) < 0.8 {
+                        ms.push((
+                            ObjectId::Robot(RobotId { team, role }),
+                            Measurement {
+                                pos: Vec2::new(num(3000.0), num(2200.0)),
+                                heading: Some(num(7.0)),
+                            },
+                        ));
+                    }
+                }
+            }
+            if num(1.0) < 0.7 {
+                ms.push((
+                    ObjectId::Ball,
+                    Measurement {
+                        pos: Vec2::new(num(3000.0), num(2200.0)),
+                        heading: None,
+                    },
+                ));
+            }
+            w.update_measurements(&ms, Duration::from_millis(40 * frame));
+            for g in [Grabbers::Open, Grabbers::Closed] {
+                if num(1.0) < 0.1 {
+                    w.record_grabbers(Player::Attacker, g);
+                }
+            }
+            for planner in [&mut attacker, &mut defender] {
+                let mut comms = RecordingComms::default();
+                let delay = planner.plan_and_act(&mut w, &mut comms);
+                assert!(
+                    delay >= params.default_delay && delay <= params.max_delay,
+                    "run {run} frame {frame}: {delay:?}"
+                );
+                assert!(comms.sent.len() <= 1);
+                programs += comms.sent.len();
+                let d = planner.last_decision().unwrap();
+                assert_eq!(d.program.is_some(), comms.sent.len() == 1, "{d:?}");
+            }
+        }
+    }
+    // The worlds were varied enough to make the planner act.
+    assert!(programs > 1000, "{programs}");
+}

@@ -381,3 +381,67 @@ fn snapshot_roundtrips_through_json() {
     let back: WorldSnapshot = serde_json::from_str(&json).unwrap();
     assert_eq!(back, s);
 }
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn num() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -5000.0..8000.0f64,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(0.0),
+        ]
+    }
+
+    fn robot() -> impl Strategy<Value = RobotDetection> {
+        (any::<bool>(), any::<bool>(), num(), num(), num(), num()).prop_map(
+            |(yellow, pink, x, y, h, c)| RobotDetection {
+                team: if yellow { Team::Yellow } else { Team::Blue },
+                role: if pink { Role::Pink } else { Role::Green },
+                px: [x / 5.0, y / 5.0],
+                heading_deg: h,
+                pitch_mm: [x, y],
+                confidence: c,
+            },
+        )
+    }
+
+    proptest! {
+        /// Any detections, in any order of time, never panic, and every
+        /// query answers with finite positions.
+        #[test]
+        fn arbitrary_frames_never_panic(
+            frames in proptest::collection::vec(
+                (proptest::collection::vec(robot(), 0..6), proptest::option::of((num(), num())), 0u64..2000),
+                1..30,
+            )
+        ) {
+            let mut w = World::new(WorldParams::default(), Team::Blue, Side::Right);
+            for (robots, ball, ms) in frames {
+                let det = Detections {
+                    robots,
+                    ball: ball.map(|(x, y)| BallDetection { px: [0.0, 0.0], pitch_mm: [x, y] }),
+                };
+                w.update_positions(&det, Duration::from_millis(ms));
+                w.update_positions_mapped(&det, Duration::from_millis(ms), &|p| [p[0] * 5.0, p[1] * 5.0]);
+                for r in w.robots() {
+                    prop_assert!(r.pos.is_finite() && r.heading.is_finite());
+                }
+                if let Some(b) = w.ball() {
+                    prop_assert!(b.pos.is_finite());
+                }
+                for p in Player::ALL {
+                    for id in [w.our(p), w.their(p)] {
+                        let _ = (w.can_catch_ball(id), w.ball_in_grab_range(id), w.can_score(id));
+                        let _ = (w.best_shot_target(id), w.blocking_position(id), w.in_score_zone(id));
+                    }
+                }
+                prop_assert!(w.guard_position().is_finite());
+                let _ = (w.intercept_point(), w.ball_static(), w.possession());
+            }
+        }
+    }
+}
