@@ -164,6 +164,33 @@ test('still image: vision detections are drawn and match the labelled robots', a
   await page.close();
 });
 
+test('sim-rendered frame: the live view draws exactly the robots of the ground truth', async () => {
+  const dir = path.join(TMP, 'sim');
+  await new Promise((resolve, reject) => {
+    const p = spawn(BIN, ['sim', 'render', '--seed', '3', '--frames', '8', '--out', dir], { stdio: 'ignore' });
+    p.on('exit', (code) => (code === 0 ? resolve() : reject(new Error(`sim render exited ${code}`))));
+  });
+  const truth = JSON.parse(fs.readFileSync(path.join(dir, 'truth.json'), 'utf8'));
+  const frame = truth.reduce((a, b) => (b.robots.length > a.robots.length ? b : a));
+  assert.ok(frame.robots.length >= 3, 'seed 3 should give a frame with several robots');
+  const url = await startServer(['--image', path.join(dir, frame.image), '--calibration', path.join(dir, 'calibration.toml')]);
+  const { page, problems } = await newPage();
+  await page.goto(url + '/');
+  await page.waitForFunction(() => window.touchline.images >= 1 && window.touchline.ticks >= 2, null, { timeout: 15000 });
+  const drawn = await page.evaluate(() => window.touchline.drawn.filter((d) => d.kind === 'detection'));
+  const key = (r) => `${r.team}/${r.role}`;
+  assert.deepEqual(drawn.map(key).sort(), frame.robots.map(key).sort());
+  for (const t of frame.robots) {
+    const d = drawn.find((d) => key(d) === key(t));
+    assert.ok(Math.hypot(d.x - t.px[0], d.y - t.px[1]) < 2, `${key(t)} drawn at ${d.x},${d.y}, truth ${t.px}`);
+  }
+  const rows = await page.$$eval('#robots tbody tr', (trs) => trs.map((tr) => `${tr.dataset.team}/${tr.dataset.role}`));
+  assert.deepEqual(rows.sort(), frame.robots.map(key).sort());
+  await page.screenshot({ path: path.join(ARTIFACTS, 'web-sim-frame.png') });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
 // `min = [..]` of `[colours.NAME]` in the saved TOML (arrays may span lines).
 function tomlColour(text, name, key) {
   const start = text.indexOf(`[colours.${name}]`);
