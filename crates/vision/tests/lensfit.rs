@@ -523,4 +523,39 @@ mod lensfit {
         assert!(images[2].corners.is_ok());
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    #[test]
+    fn real_frame_survives_dimming_noise_and_jpeg() {
+        let path = chessboard_files()
+            .into_iter()
+            .find(|p| p.ends_with("s3000_9x6.png"))
+            .expect("s3000_9x6.png");
+        let clean = vision::lensfit::load_grey(&path).unwrap();
+        let reference = find_chessboard(&clean, PATTERN).unwrap();
+        let rgb = image::open(&path).unwrap().to_rgb8();
+        let (w, h) = rgb.dimensions();
+        let mut seed: u32 = 7;
+        let mut noisy = rgb.clone();
+        for p in noisy.pixels_mut() {
+            for c in p.0.iter_mut() {
+                seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                let n = ((seed >> 16) & 0xff) as f32 / 255.0 - 0.5;
+                *c = (*c as f32 * 0.55 + 16.0 * n).clamp(0.0, 255.0) as u8;
+            }
+        }
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 60)
+            .encode_image(&noisy)
+            .unwrap();
+        let decoded = image::load_from_memory(&jpeg).unwrap().to_rgb8();
+        let grey = GreyImage::from_rgb8(w as usize, h as usize, decoded.as_raw()).unwrap();
+        let found = find_chessboard(&grey, PATTERN).expect("board in the dimmed, noisy JPEG");
+        let worst = found
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .fold(0.0, f64::max);
+        eprintln!("dimmed + noise + JPEG 60: corners within {worst:.3} px of the clean frame's");
+        assert!(worst < 0.5, "corners moved by up to {worst:.3} px");
+    }
 }
