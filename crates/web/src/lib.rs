@@ -12,5 +12,6 @@ pub mod vision_adapter;
 pub use message::{BallState, Clock, Control, RobotState, Score, Stats, Status, TickInfo};
 pub use server::{App, WebError};
 pub use source::{
-    Capabilities, Frame, FrameSource, ReplaySource, SourceError, StillImageSource, Tick,
+    Capabilities, Frame, FrameSource, LiveFeed, LiveSource, ReplaySource, SourceError,
+    StillImageSource, Tick, live_feed,
 };

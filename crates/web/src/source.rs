@@ -204,6 +204,63 @@ impl FrameSource for StillImageSource {
     }
 }
 
+/// The sending half of [`LiveSource`]: a control loop that runs on its own
+/// (the real pitch, `touchline play --serve`) pushes its ticks here.
+#[derive(Clone)]
+pub struct LiveFeed {
+    tx: std::sync::mpsc::SyncSender<Tick>,
+}
+
+impl LiveFeed {
+    /// Hand a tick to the web UI without ever blocking the control loop:
+    /// `false` if the UI is behind (the tick is dropped) or gone.
+    pub fn push(&self, tick: Tick) -> bool {
+        self.tx.try_send(tick).is_ok()
+    }
+}
+
+/// Ticks pushed by another thread through a [`LiveFeed`]. Self-paced and
+/// not pausable: the pitch does not wait for the viewer.
+pub struct LiveSource {
+    rx: std::sync::mpsc::Receiver<Tick>,
+    name: String,
+}
+
+/// A feed and the source that plays it; `capacity` ticks are buffered.
+pub fn live_feed(capacity: usize, name: impl Into<String>) -> (LiveFeed, LiveSource) {
+    let (tx, rx) = std::sync::mpsc::sync_channel(capacity.max(1));
+    (
+        LiveFeed { tx },
+        LiveSource {
+            rx,
+            name: name.into(),
+        },
+    )
+}
+
+impl FrameSource for LiveSource {
+    fn next_tick(&mut self) -> Result<Option<Tick>, SourceError> {
+        // Every feed dropped: the loop has finished.
+        Ok(self.rx.recv().ok())
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            pausable: false,
+            seekable: false,
+            self_paced: true,
+        }
+    }
+
+    fn kind(&self) -> &'static str {
+        "live"
+    }
+
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+}
+
 /// A replay file: one [`TickInfo`] JSON object per line (blank lines and
 /// lines starting with `#` skipped). A line's optional `image` names a frame
 /// image relative to the file's directory.
@@ -347,6 +404,25 @@ mod tests {
         assert_eq!(r.next_tick().unwrap().unwrap().info.frame, 2);
         assert!(r.next_tick().unwrap().is_none());
         assert!(r.next_tick().unwrap().is_none());
+    }
+
+    #[test]
+    fn live_feed_never_blocks_and_ends_when_dropped() {
+        let (feed, mut src) = live_feed(2, "pitch");
+        let tick = |f| Tick {
+            info: TickInfo {
+                frame: f,
+                ..TickInfo::default()
+            },
+            frame: None,
+        };
+        assert!(feed.push(tick(0)) && feed.push(tick(1)));
+        assert!(!feed.push(tick(2)), "a full feed must drop, not block");
+        assert_eq!(src.next_tick().unwrap().unwrap().info.frame, 0);
+        assert_eq!(src.next_tick().unwrap().unwrap().info.frame, 1);
+        drop(feed);
+        assert!(src.next_tick().unwrap().is_none());
+        assert!(!src.capabilities().pausable && src.capabilities().self_paced);
     }
 
     #[test]
