@@ -357,11 +357,11 @@ impl<L: Link> CommsManager<L> {
     fn write(&mut self, bytes: &[u8], now: Duration) {
         match self.link.write(bytes, now) {
             Ok(()) => self.last_link_error = None,
-            Err(e) => self.link_error(e),
+            Err(e) => self.link_error(&e),
         }
     }
 
-    fn link_error(&mut self, e: LinkError) {
+    fn link_error(&mut self, e: &LinkError) {
         self.stats.link_errors += 1;
         let text = e.to_string();
         if self.last_link_error.as_deref() != Some(text.as_str()) {
@@ -489,9 +489,8 @@ impl<L: Link> CommsManager<L> {
                     }
                 }
                 Err(e) => {
-                    let text = e.to_string();
-                    self.link_error(e);
-                    result = Err(LinkError::Disconnected(text));
+                    self.link_error(&e);
+                    result = Err(e);
                     break;
                 }
             }
@@ -613,6 +612,7 @@ mod tests {
         written: Log,
         input: Rc<RefCell<VecDeque<u8>>>,
         fail_writes: Rc<RefCell<bool>>,
+        fail_reads: Rc<RefCell<bool>>,
     }
 
     impl Link for Script {
@@ -624,6 +624,9 @@ mod tests {
             Ok(())
         }
         fn read(&mut self, buf: &mut [u8], _now: Duration) -> Result<usize, LinkError> {
+            if *self.fail_reads.borrow() {
+                return Err(LinkError::Io(std::io::Error::other("read failed")));
+            }
             let mut input = self.input.borrow_mut();
             let n = buf.len().min(input.len());
             for (slot, b) in buf.iter_mut().zip(input.drain(..n)) {
@@ -901,6 +904,19 @@ mod tests {
         assert_eq!(link.frames().len(), 1);
         assert_eq!(m.last_link_error(), None);
         assert_eq!(m.stats().link_errors, 1);
+    }
+
+    #[test]
+    fn a_failed_read_is_returned_and_resends_go_on() {
+        let (mut m, link) = manager(CommsConfig::default());
+        m.send(DeviceId::ROBOT_2, &prog(&[Instruction::Wait(5)]), MS)
+            .unwrap();
+        *link.fail_reads.borrow_mut() = true;
+        let e = m.poll(Duration::from_secs(2)).unwrap_err();
+        assert!(matches!(e, LinkError::Io(_)), "{e}");
+        assert_eq!(m.stats().link_errors, 1);
+        // The resend still went out.
+        assert_eq!(link.frames().len(), 2);
     }
 
     #[test]
