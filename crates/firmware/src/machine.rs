@@ -47,6 +47,26 @@ pub mod error_code {
     pub const BAD_PAYLOAD: u8 = 0x04;
 }
 
+/// Integer square root, digit by digit: no lookup table (`u32::isqrt`
+/// brings a 512-byte one, which the AVR keeps in SRAM).
+const fn isqrt(mut n: u32) -> u32 {
+    let mut root = 0u32;
+    let mut bit = 1u32 << 30;
+    while bit > n {
+        bit >>= 2;
+    }
+    while bit != 0 {
+        if n >= root + bit {
+            n -= root + bit;
+            root = (root >> 1) + bit;
+        } else {
+            root >>= 1;
+        }
+        bit >>= 2;
+    }
+    root
+}
+
 /// Counters of what the core did with packets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
@@ -64,6 +84,8 @@ struct Active {
     target_ticks: i32,
     dir: i8,
     timeout_ms: u32,
+    /// Deceleration ramp in encoder ticks: output^2 = remaining * ramp_q8 / 256.
+    ramp_q8: u32,
 }
 
 impl Active {
@@ -74,6 +96,7 @@ impl Active {
         target_ticks: 0,
         dir: 1,
         timeout_ms: 0,
+        ramp_q8: 0,
     };
 }
 
@@ -298,6 +321,15 @@ impl Firmware {
                 self.active.target_ticks = ticks.min(i32::MAX as u64) as i32;
                 self.active.dir = if v < 0 { -1 } else { 1 };
                 self.active.enc0 = hw.encoders();
+                // v = sqrt(2 * DECEL * remaining_mm) mm/s and output = v * 255 /
+                // FULL_SPEED, so output^2 = remaining_ticks * um_per_tick / 1000
+                // * 2 * DECEL * 255^2 / FULL_SPEED^2; the constant is worked
+                // out once here, in 24.8 fixed point.
+                let full = u64::from(drive::FULL_SPEED_MM_S);
+                let ramp = (2 * u64::from(drive::DECEL_MM_S2) * 255 * 255 * 256)
+                    .saturating_mul(um_per_tick)
+                    / (1000 * full * full);
+                self.active.ramp_q8 = ramp.min(u64::from(u32::MAX)) as u32;
                 let travel_mm = (travel_um / 1000).min(u64::from(u32::MAX)) as u32;
                 let speed = u32::from(self.speed.max(1));
                 self.active.timeout_ms = drive::TIMEOUT_BASE_MS.saturating_add(
@@ -332,36 +364,37 @@ impl Firmware {
         }
     }
 
+    // Runs every poll while driving: i32/u32 only (u64 arithmetic and
+    // runtime divisions are slow on the AVR).
     fn drive(&mut self, straight: bool, elapsed: u32, hw: &mut impl Hardware) -> Option<Outcome> {
         let a = self.active;
         let enc = hw.encoders();
-        let dl = i64::from(enc[0].wrapping_sub(a.enc0[0]));
-        let dr = i64::from(enc[1].wrapping_sub(a.enc0[1]));
-        let dir = i64::from(a.dir);
+        let dl = enc[0].wrapping_sub(a.enc0[0]);
+        let dr = enc[1].wrapping_sub(a.enc0[1]);
+        let dir = i32::from(a.dir);
         let (progress, skew) = if straight {
-            ((dl + dr) / 2 * dir, dl - dr)
+            (dl.saturating_add(dr) / 2, dl.saturating_sub(dr))
         } else {
-            ((dl - dr) / 2 * dir, dl + dr)
+            (dl.saturating_sub(dr) / 2, dl.saturating_add(dr))
         };
-        let remaining = i64::from(a.target_ticks) - progress;
+        let remaining = a.target_ticks.saturating_sub(progress.saturating_mul(dir));
         if remaining <= 0 {
             return Some(Outcome::Done);
         }
         if elapsed >= a.timeout_ms {
             return Some(Outcome::TimedOut);
         }
-        let remaining_mm = (remaining as u64 * u64::from(self.config.um_per_tick) / 1000)
-            .min(u64::from(u32::MAX / (2 * drive::DECEL_MM_S2))) as u32;
-        let v = (2 * drive::DECEL_MM_S2 * remaining_mm).isqrt();
-        let out = (v * 255 / drive::FULL_SPEED_MM_S).clamp(drive::MIN_OUTPUT, 255);
-        let out = (out * u32::from(self.speed) / 255) as i32;
-        let corr = (skew.clamp(-1000, 1000) as i32 * drive::SKEW_GAIN)
+        // output^2 = remaining_ticks * ramp_q8 / 256, see `start`.
+        let out_sq = ((remaining as u32).saturating_mul(a.ramp_q8) >> 8).min(255 * 255);
+        let out = isqrt(out_sq).clamp(drive::MIN_OUTPUT, 255);
+        // (speed + 1) / 256 instead of speed / 255: exact at 0 and 255, no division.
+        let out = ((out * (u32::from(self.speed) + 1)) >> 8) as i32;
+        let corr = (skew.clamp(-1000, 1000) * drive::SKEW_GAIN)
             .clamp(-drive::MAX_SKEW_CORRECTION, drive::MAX_SKEW_CORRECTION);
-        let d = i32::from(a.dir);
         let (left, right) = if straight {
-            (d * out - corr, d * out + corr)
+            (dir * out - corr, dir * out + corr)
         } else {
-            (d * out - corr, -d * out - corr)
+            (dir * out - corr, -dir * out - corr)
         };
         hw.set_motors(left.clamp(-255, 255) as i16, right.clamp(-255, 255) as i16);
         None
@@ -381,5 +414,22 @@ impl Firmware {
         }
         self.active = Active::IDLE;
         hw.event(Event::CommandEnded { now_ms, outcome });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::isqrt;
+
+    #[test]
+    fn isqrt_matches_the_standard_one() {
+        for n in (0..70_000u32).chain([u32::MAX, u32::MAX - 1, 1 << 31, 65025, 65024]) {
+            assert_eq!(isqrt(n), n.isqrt(), "{n}");
+        }
+        let mut n = 1u32;
+        while let Some(m) = n.checked_mul(3) {
+            assert_eq!(isqrt(m - 1), (m - 1).isqrt());
+            n = m;
+        }
     }
 }

@@ -5,11 +5,18 @@
 
 use crate::{Error, Result};
 
-const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
 /// The base64 character for a value in 0..64 (higher bits are ignored).
+///
+/// Computed rather than looked up: on the AVR a 64-byte table would sit in
+/// SRAM.
 pub const fn char_of(value: u8) -> u8 {
-    ALPHABET[(value & 63) as usize]
+    match value & 63 {
+        v @ 0..=25 => b'A' + v,
+        v @ 26..=51 => b'a' + (v - 26),
+        v @ 52..=61 => b'0' + (v - 52),
+        62 => b'+',
+        _ => b'/',
+    }
 }
 
 /// The value 0..64 of a base64 character, or `None`.
@@ -107,6 +114,16 @@ mod tests {
             let m = decode(enc, &mut back).unwrap();
             assert_eq!(&back[..m], plain);
         }
+    }
+
+    #[test]
+    fn alphabet_is_standard() {
+        let alphabet = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        for (v, &c) in alphabet.iter().enumerate() {
+            assert_eq!(char_of(v as u8), c);
+            assert_eq!(value_of(c), Some(v as u8));
+        }
+        assert_eq!(value_of(b'='), None);
     }
 
     #[test]
