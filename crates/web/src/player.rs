@@ -34,7 +34,8 @@ pub enum Outgoing {
 pub struct Hub {
     pub tx: broadcast::Sender<Outgoing>,
     latest: Mutex<Option<Arc<Published>>>,
-    latest_frame: Mutex<Option<Frame>>,
+    /// The newest frame image and the index of its tick.
+    latest_frame: Mutex<Option<(u64, Frame)>>,
     status: Mutex<Status>,
     controls: Mutex<Option<mpsc::Sender<Control>>>,
 }
@@ -67,7 +68,36 @@ impl Hub {
 
     /// The newest frame image the source produced (for calibrating on it).
     pub fn latest_frame(&self) -> Option<Frame> {
-        self.latest_frame.lock().ok().and_then(|l| l.clone())
+        self.latest_frame
+            .lock()
+            .ok()
+            .and_then(|l| l.as_ref().map(|(_, f)| f.clone()))
+    }
+
+    /// The latest tick, with its image message even if it was published
+    /// while nobody watched (encoded now): what a page gets on connecting.
+    pub fn latest_for_new_page(&self) -> Option<Arc<Published>> {
+        let p = self.latest()?;
+        if p.image.is_some() {
+            return Some(p);
+        }
+        let frame = self.latest_frame.lock().ok().and_then(|l| {
+            l.as_ref()
+                .filter(|(n, _)| *n == p.frame)
+                .map(|(_, f)| f.clone())
+        });
+        let Some(frame) = frame else {
+            return Some(p);
+        };
+        let jpeg = crate::imaging::encode_jpeg(&frame).ok()?;
+        let mut v: serde_json::Value = serde_json::from_str(&p.json).ok()?;
+        v["has_image"] = serde_json::Value::Bool(true);
+        let json = v.to_string();
+        Some(Arc::new(Published {
+            frame: p.frame,
+            json,
+            image: Some(Bytes::from(image_message(p.frame, &jpeg))),
+        }))
     }
 
     fn set_status(&self, f: impl FnOnce(&mut Status)) {
@@ -306,19 +336,26 @@ fn publish(hub: &Hub, tick: Tick, cal: &Calibration, display_fps: Option<f64>) {
         info.pitch_size_mm = Some(cal.pitch.size_mm);
     }
     info.stats.display_fps = display_fps;
-    let image = frame.as_ref().and_then(|f| {
-        if info.width == 0 || info.height == 0 {
-            info.width = f.width;
-            info.height = f.height;
-        }
-        match crate::imaging::encode_jpeg(f) {
-            Ok(jpeg) => Some(Bytes::from(image_message(info.frame, &jpeg))),
-            Err(e) => {
-                tracing::warn!("{e}");
-                None
-            }
-        }
-    });
+    // No page connected: skip the JPEG (a new page gets the next frame's).
+    let watched = hub.tx.receiver_count() > 0;
+    let image =
+        frame
+            .as_ref()
+            .filter(|_| watched)
+            .and_then(|f| match crate::imaging::encode_jpeg(f) {
+                Ok(jpeg) => Some(Bytes::from(image_message(info.frame, &jpeg))),
+                Err(e) => {
+                    tracing::warn!("{e}");
+                    None
+                }
+            });
+    if let Some(f) = frame
+        .as_ref()
+        .filter(|_| info.width == 0 || info.height == 0)
+    {
+        info.width = f.width;
+        info.height = f.height;
+    }
     if info.width == 0 || info.height == 0 {
         info.width = cal.camera.width;
         info.height = cal.camera.height;
@@ -332,7 +369,7 @@ fn publish(hub: &Hub, tick: Tick, cal: &Calibration, display_fps: Option<f64>) {
     });
     if let Some(f) = frame {
         if let Ok(mut l) = hub.latest_frame.lock() {
-            *l = Some(f);
+            *l = Some((published.frame, f));
         }
     }
     if let Ok(mut l) = hub.latest.lock() {
@@ -521,6 +558,28 @@ mod tests {
             took > want * 0.8 && took < want * 2.0 + 50.0,
             "{took} ms for {want} ms"
         );
+    }
+
+    #[test]
+    fn a_page_connecting_late_gets_the_image_of_an_unwatched_tick() {
+        let hub = Arc::new(Hub::new());
+        let cal = Arc::new(Mutex::new(Calibration::default()));
+        // Nobody subscribed: ticks are published without images.
+        let _h = spawn(Box::new(Counting { next: 0, end: 1 }), hub.clone(), cal);
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while !hub.status().ended {
+            assert!(Instant::now() < deadline);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let p = hub.latest().unwrap();
+        assert!(p.image.is_none());
+        let p = hub.latest_for_new_page().unwrap();
+        let img = p.image.as_ref().unwrap();
+        assert_eq!(&img[..4], b"TLF1");
+        assert!(image::load_from_memory(&img[12..]).is_ok());
+        let v: serde_json::Value = serde_json::from_str(&p.json).unwrap();
+        assert_eq!(v["has_image"], true);
+        assert_eq!(v["type"], "tick");
     }
 
     #[test]

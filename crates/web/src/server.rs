@@ -416,7 +416,12 @@ async fn socket_loop(mut socket: WebSocket, st: AppState) {
     if socket.send(Message::Text(hello.into())).await.is_err() {
         return;
     }
-    if let Some(p) = st.hub.latest() {
+    let hub = st.hub.clone();
+    let first = tokio::task::spawn_blocking(move || hub.latest_for_new_page())
+        .await
+        .ok()
+        .flatten();
+    if let Some(p) = first {
         if send_published(&mut socket, &p).await.is_err() {
             return;
         }
