@@ -304,7 +304,9 @@ fn run(
             }
             step = false;
             let display_fps = fps.tick(now);
-            let cal = calibration.lock().map(|c| c.clone()).unwrap_or_default();
+            let cal = source
+                .calibration()
+                .unwrap_or_else(|| calibration.lock().map(|c| c.clone()).unwrap_or_default());
             publish(hub, p.tick, &cal, display_fps);
         }
     }
@@ -558,6 +560,36 @@ mod tests {
             took > want * 0.8 && took < want * 2.0 + 50.0,
             "{took} ms for {want} ms"
         );
+    }
+
+    struct WithCamera(Counting);
+
+    impl FrameSource for WithCamera {
+        fn next_tick(&mut self) -> Result<Option<Tick>, SourceError> {
+            self.0.next_tick()
+        }
+        fn kind(&self) -> &'static str {
+            "match"
+        }
+        fn calibration(&self) -> Option<Calibration> {
+            let mut c = Calibration::default();
+            c.camera.distortion = [0.0; 5];
+            c.pitch.corners_px = Some([[0.0, 0.0], [99.0, 0.0], [99.0, 49.0], [0.0, 49.0]]);
+            Some(c)
+        }
+    }
+
+    #[test]
+    fn pixels_come_from_the_sources_own_calibration() {
+        let hub = Arc::new(Hub::new());
+        let mut rx = hub.tx.subscribe();
+        // The page's calibration (image corners of 640 x 480) must not be used.
+        let cal = Arc::new(Mutex::new(Calibration::default()));
+        let _h = spawn(Box::new(WithCamera(Counting { next: 0, end: 1 })), hub, cal);
+        let (_, t) = next_tick(&mut rx);
+        let px = &t["robots"][0]["px"];
+        assert!((px[0].as_f64().unwrap() - 49.5).abs() < 1e-6, "{px}");
+        assert!((px[1].as_f64().unwrap() - 24.5).abs() < 1e-6, "{px}");
     }
 
     #[test]

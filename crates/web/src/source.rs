@@ -137,6 +137,13 @@ pub trait FrameSource: Send {
     fn name(&self) -> String {
         String::new()
     }
+
+    /// The calibration this source's frames were seen with (a simulated
+    /// camera's, say). The server projects pitch mm to pixels with it;
+    /// `None`: with the calibration being edited on the calibration page.
+    fn calibration(&self) -> Option<Calibration> {
+        None
+    }
 }
 
 /// One still image, served again and again (5 per second) with vision's
