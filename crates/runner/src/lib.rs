@@ -1,12 +1,14 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+pub mod live;
 pub mod replay;
 pub mod sim_match;
 pub mod stats;
 pub mod team;
 pub mod tick;
 
+pub use live::LiveMatch;
 pub use sim_match::{FrameReport, Match, MatchConfig};
 pub use stats::MatchSummary;
 pub use team::{CommsAdapter, TeamConfig, TeamController, device_of};
