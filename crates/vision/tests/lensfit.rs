@@ -247,6 +247,14 @@ mod lensfit {
                 let truth = project(&cam, pose, *o).unwrap();
                 worst = worst.max((p[0] - truth[0]).hypot(p[1] - truth[1]));
             }
+            eprintln!("synthetic view {k}: worst corner error {worst:.3} px");
+            if std::env::var("LENSFIT_DEBUG").is_ok() {
+                for (p, o) in found.iter().zip(&object) {
+                    let t = project(&cam, pose, *o).unwrap();
+                    eprint!("({:+.2},{:+.2}) ", p[0] - t[0], p[1] - t[1]);
+                }
+                eprintln!();
+            }
             assert!(worst < 0.25, "view {k}: worst corner error {worst:.3} px");
         }
     }
@@ -387,24 +395,46 @@ mod lensfit {
         assert_eq!(cal.used.len(), files.len());
         assert!(cal.fit.rms < 0.3, "rms {}", cal.fit.rms);
         assert!(worst_view < 0.4, "worst view rms {worst_view}");
-        // a sane model, near the 2016 team's fit of (we think) the same frames
-        assert!((c.fx / old.fx - 1.0).abs() < 0.08, "fx {}", c.fx);
-        assert!((c.fy / old.fy - 1.0).abs() < 0.08, "fy {}", c.fy);
+        // A sane model, near the 2016 team's fit of (we think) the same
+        // frames. The focal length is loosely determined by these views (see
+        // below) and k1, k2 follow it (the distortion in pixels goes with
+        // k1 / f^2), so every parameter is compared within 3 standard
+        // deviations of the fit, and the model as a whole through the
+        // positions it gives on a plane.
+        let sd = cal.fit.std_dev;
+        let bounds = [150.0, 150.0, 10.0, 10.0, 0.15, 0.1, 0.005, 0.005, 0.05];
+        let got = [c.fx, c.fy, c.cx, c.cy, c.k1, c.k2, c.p1, c.p2, c.k3];
+        let want = [
+            old.fx, old.fy, old.cx, old.cy, old.k1, old.k2, old.p1, old.p2, old.k3,
+        ];
+        for i in 0..9 {
+            assert!(
+                sd[i] > 0.0 && sd[i] < bounds[i],
+                "parameter {i}: +- {}",
+                sd[i]
+            );
+            assert!(
+                (got[i] - want[i]).abs() < 3.0 * sd[i],
+                "parameter {i}: {} vs 2016 {} (+- {})",
+                got[i],
+                want[i],
+                sd[i]
+            );
+        }
         assert!(
             ((c.fy / c.fx) - (old.fy / old.fx)).abs() < 0.005,
             "aspect {}",
             c.fy / c.fx
         );
+        let k1_px = |m: &CameraModel| m.k1 / (m.fx * m.fx);
         assert!(
-            (c.cx - old.cx).abs() < 4.0 && (c.cy - old.cy).abs() < 4.0,
-            "{c:?}"
+            (k1_px(&c) / k1_px(&old) - 1.0).abs() < 0.1,
+            "k1 / fx^2: {} vs 2016 {}",
+            k1_px(&c),
+            k1_px(&old)
         );
         assert!(
-            (c.k1 - old.k1).abs() < 0.03 && (c.k2 - old.k2).abs() < 0.03,
-            "{c:?}"
-        );
-        assert!(
-            plane < 2.0,
+            plane < 1.5,
             "positions on the pitch plane differ from the 2016 model's by {plane:.2} px"
         );
 

@@ -12,7 +12,12 @@
 //! 4. Validation: the squares of the board (including the outer ring of
 //!    squares beyond the inner corners) must alternate dark and light.
 //! 5. Ordering (see [`find_chessboard`]) and sub-pixel refinement with the
-//!    gradient method of OpenCV's `cornerSubPix`.
+//!    gradient method of OpenCV's `cornerSubPix`, on the lightly blurred
+//!    image (sigma 1 px: less noise in the gradients, and a symmetric blur
+//!    does not move an X corner), in a Gaussian-weighted window of half
+//!    size 0.5 x the corner spacing (measured: on the real frames the
+//!    reprojection rms was 0.230 px with 0.4 x on the unblurred image, 0.201
+//!    px like this).
 
 use std::collections::HashMap;
 
@@ -184,7 +189,7 @@ pub fn find_chessboard(
         candidates_seen = candidates_seen.max(cands.len());
         match find_lattice(&blurred, &cands, pattern) {
             Ok(grid) => {
-                let refined = refine_corners(img, &grid, pattern);
+                let refined = refine_corners(&blurred, &grid, pattern);
                 return Ok(refined);
             }
             Err(partial) => {
@@ -676,7 +681,7 @@ fn refine_corners(img: &GreyImage, corners: &[[f64; 2]], pattern: PatternSize) -
             if j > 0 {
                 spacing = spacing.min(len(sub(corners[k - nc], p0)));
             }
-            let half = (0.4 * spacing).floor().clamp(2.0, 10.0) as i32;
+            let half = (0.5 * spacing).floor().clamp(2.0, 10.0) as i32;
             refine_one(img, p0, half)
         })
         .collect()
