@@ -310,13 +310,18 @@ impl Predictor {
 
     /// Hold the ball at `pos` moving with `vel` (the ball is in a robot's
     /// grabbers, hidden by it): its track is kept alive and pinned to the
-    /// holder, so it is not lost and its reappearance is not a "jump".
-    /// `pos` and `vel` are at the latest frame time.
+    /// holder, so it is not lost, and when it is seen again the jump check
+    /// allows for the whole time it was hidden (the holder may have kicked
+    /// it anywhere meanwhile). `pos` and `vel` are at the latest frame time.
     pub fn hold_ball(&mut self, pos: Vec2, vel: Vec2) {
         let Some(time) = self.time else { return };
         if !pos.is_finite() || !vel.is_finite() {
             return;
         }
+        let last_seen = self
+            .tracks
+            .get(&ObjectId::Ball)
+            .map_or(time, |t| t.last_accepted_time);
         let n = self.noise(ObjectId::Ball);
         let m = Measurement { pos, heading: None };
         let mut t = Track::start(m, time, n, &self.params);
@@ -324,6 +329,7 @@ impl Predictor {
         t.y.v = vel.y;
         // Hidden: this is a belief, not a measurement.
         t.missing = 1;
+        t.last_accepted_time = last_seen;
         self.tracks.insert(ObjectId::Ball, t);
     }
 
@@ -551,6 +557,28 @@ mod tests {
             p.estimate(ObjectId::Ball).unwrap().status,
             TrackStatus::Seen
         );
+    }
+
+    /// Regression (seed 2 match, 150 s): a ball believed held reappeared
+    /// 590 mm from the hold point and was rejected as a jump every frame,
+    /// because pinning the track to the holder restarted the jump clock.
+    #[test]
+    fn held_ball_reappearing_far_away_is_accepted() {
+        let mut p = Predictor::new(params(0));
+        let at = |x: f64, y: f64| Measurement {
+            pos: Vec2::new(x, y),
+            heading: None,
+        };
+        p.observe(&[(ObjectId::Ball, at(2600.0, 260.0))], Duration::ZERO);
+        for i in 1..=5u32 {
+            p.observe(&[], FRAME * i);
+            p.hold_ball(Vec2::new(2622.0, 263.0), Vec2::ZERO);
+        }
+        // Hidden for 200 ms: 590 mm away is possible for a kicked ball.
+        p.observe(&[(ObjectId::Ball, at(2234.0, 709.0))], FRAME * 6);
+        let e = p.estimate(ObjectId::Ball).unwrap();
+        assert_eq!(e.status, TrackStatus::Seen);
+        assert!(e.pos.distance(Vec2::new(2234.0, 709.0)) < 1.0, "{e:?}");
     }
 
     #[test]

@@ -200,9 +200,22 @@ impl World {
         self.grabbers.get(&player).copied().unwrap_or_default()
     }
 
-    /// Record the grabber command our planner just sent to `player`.
+    /// Record the grabber command our planner just sent to `player`. Open
+    /// grabbers (or a kick) release a ball we believed that robot held:
+    /// it becomes a missing ball at the hold point, to be seen again or
+    /// lost.
     pub fn record_grabbers(&mut self, player: Player, state: Grabbers) {
         self.grabbers.insert(player, state);
+        let id = self.our(player);
+        if state == Grabbers::Open {
+            if let Some(b) = &mut self.ball {
+                if b.status == (BallStatus::Held { by: id }) {
+                    b.status = BallStatus::Tracked {
+                        track: TrackStatus::Missing { frames: 1 },
+                    };
+                }
+            }
+        }
         self.refresh_possession();
     }
 
@@ -387,11 +400,16 @@ impl World {
     /// was last near.
     fn holder_of_hidden_ball(&self, previous: Option<BallState>) -> Option<RobotId> {
         let previous = previous?;
+        // Our robots hide the ball only in closed grabbers: we know ours.
+        let can_hold = |id: RobotId| {
+            !self.is_ours(id) || self.grabbers(self.player_of(id)) == Grabbers::Closed
+        };
         if let BallStatus::Held { by } = previous.status {
-            return self.robots.contains_key(&by).then_some(by);
+            return (self.robots.contains_key(&by) && can_hold(by)).then_some(by);
         }
         self.robots
             .values()
+            .filter(|r| can_hold(r.id))
             .map(|r| (r.id, self.hold_point(r).distance(previous.pos)))
             .filter(|(_, d)| *d <= self.params.hold_radius)
             .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -566,7 +584,11 @@ impl World {
 
     /// The robot would score by kicking now: its heading points into the
     /// goal mouth and no other robot is in the corridor from the ball (or
-    /// its hold point) to the goal.
+    /// its hold point) to there. When no aim point in the mouth is clear
+    /// at all (a robot right in front, the keeper covering the rest), any
+    /// heading into the mouth counts: shooting is then the best chance,
+    /// and waiting for a clear shot that cannot come froze the attacker
+    /// (seed 2 match, 61-90 s).
     pub fn can_score(&self, id: RobotId) -> bool {
         let Some(r) = self.robot(id) else {
             return false;
@@ -574,26 +596,55 @@ impl World {
         let Some(target) = self.shot_target(id) else {
             return false;
         };
-        self.path_clear(self.hold_point(r), target, &[id])
+        let from = self.hold_point(r);
+        self.path_clear(from, target, &[id])
+            || !self
+                .aim_points()
+                .iter()
+                .any(|p| self.path_clear(from, *p, &[id]))
+    }
+
+    /// Seven aim points across the attacked goal's mouth, inside the post
+    /// margin.
+    fn aim_points(&self) -> Vec<Vec2> {
+        let goal = self.pitch.goal(self.attacking_side());
+        let half = (goal.width / 2.0 - self.params.post_margin).max(0.0);
+        (0..=6)
+            .map(|i| Vec2::new(goal.centre.x, goal.centre.y - half + half * i as f64 / 3.0))
+            .collect()
+    }
+
+    /// How far the nearest other robot is from the segment, mm.
+    fn corridor_gap(&self, from: Vec2, to: Vec2, except: RobotId) -> f64 {
+        self.robots
+            .values()
+            .filter(|r| r.id != except)
+            .map(|r| distance_to_segment(r.pos, from, to).0)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The best point in the goal mouth for `id` to aim at: among aim points
     /// across the mouth, a clear one nearest the current heading; if none
-    /// is clear, the goal centre.
+    /// is clear, the least blocked one.
     pub fn best_shot_target(&self, id: RobotId) -> Option<Vec2> {
         let r = self.robot(id)?;
-        let goal = self.pitch.goal(self.attacking_side());
-        let half = goal.width / 2.0 - self.params.post_margin;
         let from = self.hold_point(r);
-        (0..=6)
-            .map(|i| Vec2::new(goal.centre.x, goal.centre.y - half + half * i as f64 / 3.0))
+        let aims = self.aim_points();
+        let clear = aims
+            .iter()
+            .copied()
             .filter(|p| self.path_clear(from, *p, &[id]))
             .min_by(|a, b| {
                 let da = angle_diff(r.pos.angle_to(*a), r.heading).abs();
                 let db = angle_diff(r.pos.angle_to(*b), r.heading).abs();
                 da.total_cmp(&db)
+            });
+        clear.or_else(|| {
+            aims.iter().copied().max_by(|a, b| {
+                self.corridor_gap(from, *a, id)
+                    .total_cmp(&self.corridor_gap(from, *b, id))
             })
-            .or(Some(goal.centre))
+        })
     }
 
     /// Where `id` (ours) should stand to block a pass from the ball to the

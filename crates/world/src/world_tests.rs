@@ -160,6 +160,28 @@ fn clear_shot_only_when_aimed_and_unblocked() {
 }
 
 #[test]
+fn when_every_aim_is_blocked_the_least_blocked_is_taken_and_shooting_allowed() {
+    // Seed 2 match, 61-90 s: their attacker 220 mm in front, their keeper on
+    // the line: no clear aim anywhere.
+    let mut w = World::new(WorldParams::default(), Team::Blue, Side::Right);
+    let a = w.our(Player::Attacker);
+    put(&mut w, a, 2016.0, 1113.0, PI);
+    let (ta, td) = (w.their(Player::Attacker), w.their(Player::Defender));
+    put(&mut w, ta, 1798.0, 1020.0, 0.0);
+    put(&mut w, td, 246.0, 1101.0, 0.0);
+    let target = w.best_shot_target(a).unwrap();
+    // Away from their attacker (below the line) and the keeper (centre).
+    assert!(target.y > 1300.0 && target.x == 0.0, "{target:?}");
+    assert!(
+        w.can_score(a),
+        "aimed into the mouth, nothing better to wait for"
+    );
+    // Aimed at the wall, still no.
+    put(&mut w, a, 2016.0, 1113.0, PI - 0.8);
+    assert!(!w.can_score(a));
+}
+
+#[test]
 fn ball_static_threshold() {
     let mut w = world();
     assert!(!w.ball_static(), "no ball");
@@ -444,4 +466,98 @@ mod fuzz {
             }
         }
     }
+}
+
+/// Our attacker at (1000, 1000) facing +x with the ball 77 mm ahead, then
+/// the ball disappears for `hidden` frames.
+fn our_hidden_ball(grabbers: Grabbers, hidden: u32) -> World {
+    let mut w = World::new(no_latency(), Team::Yellow, Side::Left);
+    w.record_grabbers(Player::Attacker, grabbers);
+    let me = |x| detection(Team::Yellow, Role::Pink, x, 1000.0, 0.0);
+    w.update_positions(
+        &Detections {
+            robots: vec![me(1000.0)],
+            ball: Some(BallDetection {
+                px: [0.0, 0.0],
+                pitch_mm: [1077.0, 1000.0],
+            }),
+        },
+        frame(0),
+    );
+    for i in 1..=hidden {
+        w.update_positions(
+            &Detections {
+                robots: vec![me(1000.0)],
+                ball: None,
+            },
+            frame(i),
+        );
+    }
+    w
+}
+
+#[test]
+fn our_robot_hides_the_ball_only_with_closed_grabbers() {
+    let w = our_hidden_ball(Grabbers::Closed, 3);
+    assert!(matches!(w.ball().unwrap().status, BallStatus::Held { .. }));
+    assert_eq!(w.possession(), Possession::OurAttacker);
+    let w = our_hidden_ball(Grabbers::Open, 3);
+    assert!(matches!(
+        w.ball().unwrap().status,
+        BallStatus::Tracked {
+            track: TrackStatus::Missing { frames: 3 }
+        }
+    ));
+    assert_eq!(w.possession(), Possession::Free);
+}
+
+/// Regression (seed 2 match, 152-178 s): after our kick the world kept the
+/// ball "held" by the kicker, so the attacker kicked at nothing for 26 s.
+#[test]
+fn our_kick_releases_a_held_ball() {
+    let mut w = our_hidden_ball(Grabbers::Closed, 3);
+    assert_eq!(w.possession(), Possession::OurAttacker);
+    // The planner records a kick as open grabbers.
+    w.record_grabbers(Player::Attacker, Grabbers::Open);
+    assert_eq!(w.possession(), Possession::Free);
+    // Still unseen: a missing ball, not re-captured by the kicker, and lost
+    // after N frames.
+    let me = detection(Team::Yellow, Role::Pink, 1000.0, 1000.0, 0.0);
+    for i in 4..=14 {
+        w.update_positions(
+            &Detections {
+                robots: vec![me.clone()],
+                ball: None,
+            },
+            frame(i),
+        );
+        assert_ne!(w.possession(), Possession::OurAttacker, "frame {i}");
+    }
+    assert!(w.ball().is_none());
+}
+
+/// Regression (seed 2 match, 150 s): a ball believed held, seen again far
+/// from the holder, must be taken as seen.
+#[test]
+fn held_ball_seen_far_away_is_free_again() {
+    let mut w = our_hidden_ball(Grabbers::Closed, 5);
+    w.update_positions(
+        &Detections {
+            robots: vec![detection(Team::Yellow, Role::Pink, 1000.0, 1000.0, 0.0)],
+            ball: Some(BallDetection {
+                px: [0.0, 0.0],
+                pitch_mm: [1400.0, 1500.0],
+            }),
+        },
+        frame(6),
+    );
+    let b = w.ball().unwrap();
+    assert!(matches!(
+        b.status,
+        BallStatus::Tracked {
+            track: TrackStatus::Seen
+        }
+    ));
+    assert!(b.pos.distance(Vec2::new(1400.0, 1500.0)) < 1.0);
+    assert_eq!(w.possession(), Possession::Free);
 }
