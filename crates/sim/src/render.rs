@@ -110,7 +110,7 @@ pub mod palette {
     pub const ROOM_FLOOR: [f32; 3] = [62.0, 60.0, 56.0];
     pub const GOAL_FLOOR: [f32; 3] = [58.0, 56.0, 52.0];
     pub const CHASSIS: [f32; 3] = [42.0, 42.0, 45.0];
-    pub const PLATE: [f32; 3] = [34.0, 82.0, 44.0];
+    pub const PLATE: [f32; 3] = [38.0, 98.0, 46.0];
     pub const YELLOW: [f32; 3] = [222.0, 214.0, 60.0];
     pub const BLUE: [f32; 3] = [45.0, 135.0, 210.0];
     pub const PINK: [f32; 3] = [232.0, 88.0, 168.0];
@@ -485,7 +485,8 @@ impl Renderer {
         };
         let (fx, fy) = (r.heading.cos() as f32, r.heading.sin() as f32);
         let (cx, cy) = (r.mm[0] as f32, r.mm[1] as f32);
-        let px = self.mm_per_px;
+        // edges soft over 1.5 px: the real camera is a little blurred
+        let px = self.mm_per_px * 1.5;
         let cov = |sd: f32| (0.5 - sd / px).clamp(0.0, 1.0);
         let half_plate = (plate::SIDE_MM / 2.0) as f32;
         let rc = (plate::CENTRE_DOT_MM / 2.0) as f32;
@@ -510,8 +511,8 @@ impl Renderer {
                 let mut col = [out[o] as f32, out[o + 1] as f32, out[o + 2] as f32];
                 let mut any = false;
                 if self.params.draw_chassis {
-                    // chassis behind the mouth, arms either side of it
-                    let body = sd_box(u + 20.0, v, 65.0, 85.0);
+                    // chassis (mostly under the plate), grabber arms in front
+                    let body = sd_box(u + 5.0, v, 70.0, 72.0);
                     let arm_v = 80.0 * arm_spread;
                     let arm = sd_box(u - 67.0, v.abs() - arm_v, 22.0, 8.0);
                     let a = cov(body.min(arm));

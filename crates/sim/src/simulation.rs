@@ -123,6 +123,8 @@ pub struct Simulation {
     now_us: u64,
     /// Control sub-steps done since the last body step.
     substep: u32,
+    /// Time passed to `step` not simulated yet (less than a sub-step).
+    pending_us: u64,
     score: [u32; 2],
     half: u32,
     finished: bool,
@@ -211,6 +213,7 @@ impl Simulation {
             renderer,
             now_us: 0,
             substep: 0,
+            pending_us: 0,
             score: [0, 0],
             half: 0,
             finished: false,
@@ -338,15 +341,19 @@ impl Simulation {
         });
     }
 
-    /// Advance simulated time by `dt` (rounded down to whole control
-    /// sub-steps, `physics.dt / control_substeps`, 2 ms by default; the
-    /// remainder is carried over to the next call... as whole sub-steps
-    /// only, so pass multiples of the sub-step for exact timing).
+    /// Advance simulated time by `dt`, in control sub-steps of
+    /// `physics.dt / control_substeps` (2 ms by default). A remainder shorter
+    /// than a sub-step is carried over to the next call, so calls of 33.3 ms
+    /// keep pace with a 30 fps clock on average.
     pub fn step(&mut self, dt: Duration) {
-        let sub_us = (self.physics.control_dt() as f64 * 1e6).round() as u64;
-        let target = self.now_us + dt.as_micros() as u64;
-        while self.now_us + sub_us <= target && !self.finished {
+        let sub_us = (self.physics.control_dt() as f64 * 1e6).round().max(1.0) as u64;
+        self.pending_us += dt.as_micros() as u64;
+        while self.pending_us >= sub_us && !self.finished {
+            self.pending_us -= sub_us;
             self.substep_once(sub_us);
+        }
+        if self.finished {
+            self.pending_us = 0;
         }
     }
 
