@@ -325,6 +325,43 @@ mod lensfit {
     }
 
     #[test]
+    fn held_focal_and_k3_stay_put() {
+        let cam = CameraModel {
+            k3: 0.0,
+            ..camera_2016()
+        };
+        let object = board_points(PATTERN, 1.0);
+        let views: Vec<Vec<[f64; 2]>> = synthetic_poses()
+            .iter()
+            .map(|p| {
+                object
+                    .iter()
+                    .map(|o| project(&cam, p, *o).unwrap())
+                    .collect()
+            })
+            .collect();
+        let mut o = FitOptions {
+            focal: Some([cam.fx, cam.fy]),
+            ..FitOptions::default()
+        };
+        o.fixed[8] = true;
+        let fit = calibrate(&object, &views, 640, 480, &o).unwrap();
+        let c = fit.camera;
+        assert_eq!((c.fx, c.fy, c.k3), (cam.fx, cam.fy, 0.0));
+        assert_eq!(
+            (fit.std_dev[0], fit.std_dev[1], fit.std_dev[8]),
+            (0.0, 0.0, 0.0)
+        );
+        assert!(fit.rms < 1e-6, "rms {}", fit.rms);
+        assert!(
+            (c.cx - cam.cx).abs() < 1e-4 && (c.k1 - cam.k1).abs() < 1e-6,
+            "{c:?}"
+        );
+        o.focal = Some([-1.0, 400.0]);
+        assert!(calibrate(&object, &views, 640, 480, &o).is_err());
+    }
+
+    #[test]
     fn blank_and_partial_images_report_no_board() {
         let blank = GreyImage {
             width: 640,

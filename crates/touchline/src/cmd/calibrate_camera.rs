@@ -29,9 +29,26 @@ pub struct CameraArgs {
     /// Hold p1 and p2 at zero (OpenCV's CALIB_ZERO_TANGENT_DIST).
     #[arg(long)]
     pub fix_tangential: bool,
+    /// Hold the focal lengths at FX,FY pixels (e.g. 430.49,441.06, the 2016
+    /// values) and fit the rest: for boards that all lie nearly parallel to
+    /// the image, which determine the focal length only loosely.
+    #[arg(long, value_name = "FX,FY", value_parser = parse_focal)]
+    pub fix_focal: Option<[f64; 2]>,
     /// Fit and print, but do not write the file.
     #[arg(long)]
     pub dry_run: bool,
+}
+
+fn parse_focal(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}`: expected FX,FY, e.g. 430.49,441.06"))?;
+    let fx: f64 = a.trim().parse().map_err(|_| format!("`{s}`: bad FX"))?;
+    let fy: f64 = b.trim().parse().map_err(|_| format!("`{s}`: bad FY"))?;
+    if !(fx.is_finite() && fy.is_finite() && fx > 0.0 && fy > 0.0) {
+        return Err(format!("`{s}`: focal lengths must be positive"));
+    }
+    Ok([fx, fy])
 }
 
 fn parse_pattern(s: &str) -> Result<PatternSize, String> {
@@ -79,6 +96,7 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
     if args.fix_k3 {
         options.fixed[8] = true;
     }
+    options.focal = args.fix_focal;
     if args.fix_tangential {
         options.fixed[6] = true;
         options.fixed[7] = true;
@@ -142,27 +160,41 @@ pub fn run(args: CameraArgs) -> anyhow::Result<ExitCode> {
         started.elapsed().as_secs_f64()
     );
     let sd = &fit.std_dev;
+    // a held parameter has no spread
+    let pm = |v: f64| {
+        if v == 0.0 {
+            "held".to_string()
+        } else {
+            format!("+- {v:.3}")
+        }
+    };
     println!(
-        "  fx = {:.3} (+- {:.3})  fy = {:.3} (+- {:.3})",
-        c.fx, sd[0], c.fy, sd[1]
+        "  fx = {:.3} ({})  fy = {:.3} ({})",
+        c.fx,
+        pm(sd[0]),
+        c.fy,
+        pm(sd[1])
     );
     println!(
-        "  cx = {:.3} (+- {:.3})  cy = {:.3} (+- {:.3})",
-        c.cx, sd[2], c.cy, sd[3]
+        "  cx = {:.3} ({})  cy = {:.3} ({})",
+        c.cx,
+        pm(sd[2]),
+        c.cy,
+        pm(sd[3])
     );
     println!(
         "  distortion = [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   # k1 k2 p1 p2 k3",
         c.k1, c.k2, c.p1, c.p2, c.k3
     );
     println!(
-        "            +- [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   (standard deviations)",
+        "            +- [{:.6}, {:.6}, {:.6}, {:.6}, {:.6}]   (standard deviations; 0: held)",
         sd[4], sd[5], sd[6], sd[7], sd[8]
     );
-    if !(sd[0] < 0.05 * c.fx && sd[1] < 0.05 * c.fy) {
+    if args.fix_focal.is_none() && !(sd[0] < 0.05 * c.fx && sd[1] < 0.05 * c.fy) {
         println!(
             "warning: these views determine the focal length only loosely (standard deviation \
              above 5 %): the boards are all nearly parallel to the image; views with the board \
-             tilted (30 degrees or more) pin it down"
+             tilted (30 degrees or more) pin it down, or hold it with --fix-focal FX,FY"
         );
     }
     let (worst_i, worst) = fit

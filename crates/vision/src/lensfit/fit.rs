@@ -31,6 +31,10 @@ pub struct FitOptions {
     /// (OpenCV's `CALIB_USE_INTRINSIC_GUESS`); fixed parameters keep its
     /// values.
     pub initial: Option<CameraModel>,
+    /// Hold fx and fy at these values (the principal point starts at the
+    /// image centre, the distortion at zero). For views that leave the focal
+    /// length loosely determined (boards all nearly parallel to the image).
+    pub focal: Option<[f64; 2]>,
     pub max_iterations: usize,
 }
 
@@ -40,6 +44,7 @@ impl Default for FitOptions {
         FitOptions {
             fixed: [false; N_INTRINSICS],
             initial: None,
+            focal: None,
             max_iterations: 200,
         }
     }
@@ -375,7 +380,14 @@ pub fn calibrate(
     let hn: Vec<Mat3> = hs.iter().map(|h| mat3_mul(&nmat, h)).collect();
     let to_px = |k: [f64; 4]| [k[0] * s, k[1] * s, k[2] * s + c0x, k[3] * s + c0y];
     let mut starts: Vec<[f64; 4]> = Vec::new();
-    if let Some(c) = options.initial {
+    if let Some([fx, fy]) = options.focal {
+        if !(fx.is_finite() && fy.is_finite() && fx > 0.0 && fy > 0.0) {
+            return Err(FitError::NoSolution(format!(
+                "focal lengths {fx}, {fy} must be positive"
+            )));
+        }
+        starts.push([fx, fy, c0x, c0y]);
+    } else if let Some(c) = options.initial {
         starts.push([c.fx, c.fy, c.cx, c.cy]);
     } else if let Some(k) = zhang_intrinsics(&hn) {
         let k = to_px(k);
@@ -388,7 +400,7 @@ pub fn calibrate(
             starts.push(k);
         }
     }
-    if options.initial.is_none() {
+    if options.initial.is_none() && options.focal.is_none() {
         if let Some(k) = centred_intrinsics(&hn) {
             starts.push(to_px(k));
         }
@@ -441,12 +453,17 @@ fn refine_from(
         options.max_iterations,
     );
     // stage 2: everything the options leave free
+    let mut fixed = options.fixed;
+    if options.focal.is_some() {
+        fixed[0] = true;
+        fixed[1] = true;
+    }
     it += lm(
         object,
         views,
         &mut g,
         &mut poses,
-        &options.fixed,
+        &fixed,
         options.max_iterations,
     );
     let cam = camera_of(&g);
@@ -463,7 +480,7 @@ fn refine_from(
         total += ss;
         count += v.len();
     }
-    let std_dev = standard_deviations(object, views, &g, &poses, &options.fixed, total);
+    let std_dev = standard_deviations(object, views, &g, &poses, &fixed, total);
     Ok(Fit {
         camera: cam,
         poses,
