@@ -21,6 +21,7 @@ type Item = Result<Tick, String>;
 /// A live simulated match, played as fast as the viewer takes its frames.
 pub struct LiveMatch {
     rx: Receiver<Item>,
+    calibration: vision::Calibration,
     thread: Option<JoinHandle<()>>,
     name: String,
     frames: u64,
@@ -42,6 +43,8 @@ impl LiveMatch {
             fps
         );
         let frames = (config.duration.as_secs_f64() * fps).floor() as u64;
+        // The simulated camera's calibration, for the viewer's projection.
+        let calibration = sim::camera_calibration(&config.render).map_err(RunnerError::Config)?;
         let (tx, rx) = sync_channel(Self::QUEUE);
         let thread = std::thread::Builder::new()
             .name("touchline-match".into())
@@ -49,6 +52,7 @@ impl LiveMatch {
             .map_err(|e| RunnerError::Io(format!("cannot start the match thread: {e}")))?;
         Ok(LiveMatch {
             rx,
+            calibration,
             thread: Some(thread),
             name,
             frames,
@@ -120,6 +124,10 @@ impl FrameSource for LiveMatch {
         "match"
     }
 
+    fn calibration(&self) -> Option<vision::Calibration> {
+        Some(self.calibration.clone())
+    }
+
     fn name(&self) -> String {
         self.name.clone()
     }
@@ -139,6 +147,10 @@ mod tests {
         })
         .unwrap();
         assert_eq!(src.kind(), "match");
+        let cal = src
+            .calibration()
+            .expect("the simulated camera's calibration");
+        assert_eq!(cal.camera.width, 640);
         let mut n = 0;
         let mut last_time = -1.0;
         while let Some(t) = src.next_tick().unwrap() {

@@ -47,8 +47,14 @@ pub struct MatchConfig {
     pub team: TeamConfig,
     /// The camera. Default [`RenderParams::default`] (640 x 480, noisy).
     pub render: RenderParams,
-    /// Ball re-placing when idle (seconds, 0 disables). Default 10 s.
+    /// A ball that moves less than `ball_idle_mm` for this long (and is
+    /// not in a robot's grabbers) is put on the nearest free neutral spot;
+    /// 0 disables. Default 5 s (the simulator's default is 10 s).
     pub ball_idle_s: f64,
+    /// See `ball_idle_s`. Default 60 mm (the simulator's is 20 mm): a ball
+    /// pinned between two robots pushing nose to nose creeps a few mm per
+    /// second, which a 20 mm window counts as moving for ever.
+    pub ball_idle_mm: f64,
 }
 
 impl Default for MatchConfig {
@@ -62,18 +68,19 @@ impl Default for MatchConfig {
             poll_interval: Duration::from_millis(4),
             team: Self::sim_team(),
             render: RenderParams::default(),
-            ball_idle_s: RulesParams::default().ball_idle_s,
+            ball_idle_s: 5.0,
+            ball_idle_mm: 60.0,
         }
     }
 }
 
 impl MatchConfig {
     /// The team settings used in simulation: defaults, except the
-    /// predictor's latency compensation, which is set to what the
-    /// simulated chain actually has (a frame is seen as soon as it is
-    /// rendered; a program is on air 3 to 6 ms; the planner runs on
-    /// average half a frame after the frame it reads), instead of the 2016
-    /// camera's 100 ms.
+    /// predictor's latency compensation, 30 ms instead of the 2016
+    /// camera's 100 ms: here a frame is detected the instant it is
+    /// rendered, a planner runs on average half a frame (17 ms) after the
+    /// frame it reads, and a program reaches the robot in a few ms (the
+    /// median send-to-ack round trip `touchline match` measures is 10 ms).
     pub fn sim_team() -> TeamConfig {
         let mut t = TeamConfig::default();
         t.world.predictor.latency = Duration::from_millis(30);
@@ -112,6 +119,12 @@ impl MatchConfig {
         }
         if !(self.ball_idle_s.is_finite() && self.ball_idle_s >= 0.0) {
             return bad(format!("ball idle time {} must be >= 0", self.ball_idle_s));
+        }
+        if !(self.ball_idle_mm.is_finite() && self.ball_idle_mm >= 0.0) {
+            return bad(format!(
+                "ball idle distance {} must be >= 0",
+                self.ball_idle_mm
+            ));
         }
         Ok(())
     }
@@ -197,7 +210,7 @@ impl Match {
                 half_length_s: half_s,
                 halves: config.halves,
                 ball_idle_s: config.ball_idle_s,
-                ..RulesParams::default()
+                ball_idle_mm: config.ball_idle_mm,
             },
             ..SimParams::default()
         };
