@@ -342,7 +342,7 @@ impl Renderer {
         let b = geometry.px_to_pitch([w as f64 / 2.0 + 1.0, h as f64 / 2.0]);
         let mm_per_px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() as f32;
         let background = render_background(&params, &map, mm_per_px);
-        let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x6e6f_6973_65);
+        let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x006e_6f69_7365);
         let noise = if params.noise_sigma > 0.0 {
             let n = Normal::new(0.0f32, params.noise_sigma).expect("finite sigma");
             (0..w * h * 3 + NOISE_SLACK)

@@ -172,9 +172,8 @@ impl Simulation {
         if rules.halves == 0 {
             return Err(bad("rules.halves must be at least 1".into()));
         }
-        if !(rules.ball_idle_s.is_finite() && rules.ball_idle_s >= 0.0)
-            || !(rules.ball_idle_mm.is_finite() && rules.ball_idle_mm >= 0.0)
-        {
+        let ok = |v: f64| v.is_finite() && v >= 0.0;
+        if !ok(rules.ball_idle_s) || !ok(rules.ball_idle_mm) {
             return Err(bad("rules.ball_idle_s and ball_idle_mm must be >= 0".into()));
         }
         params
