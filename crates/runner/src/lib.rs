@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+pub mod bench;
 pub mod live;
 pub mod replay;
 pub mod sim_match;
