@@ -258,6 +258,10 @@ async function clickColour([x, y]) {
   } catch (e) { message(e.message, 'error'); }
 }
 
+$('skip').onclick = () => {
+  const i = ORDER.indexOf(state.colour);
+  selectColour(ORDER[(i + 1) % ORDER.length]);
+};
 $('heading').oninput = () => { $('heading-out').textContent = `${$('heading').value}°`; };
 $('heading').onchange = async () => {
   try {

@@ -37,7 +37,23 @@ pub struct ServeArgs {
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
-    let calibration = vision::Calibration::load_or_default(&args.calibration)?;
+    // A simulated match sees through the simulator's camera: without a
+    // calibration file yet, the page starts from that camera's calibration.
+    let match_config = args.live_match.then(|| {
+        let mut config = runner::MatchConfig::default();
+        if let Some(seed) = args.seed {
+            config.seed = seed;
+        }
+        config
+    });
+    let sim_camera = match &match_config {
+        Some(config) => Some(sim::camera_calibration(&config.render).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
+    let calibration = match &sim_camera {
+        Some(cam) if !args.calibration.exists() => cam.clone(),
+        _ => vision::Calibration::load_or_default(&args.calibration)?,
+    };
     let app = web::App::new(args.calibration.clone(), calibration);
     let image = match &args.image {
         Some(path) => {
@@ -47,14 +63,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
-    if args.live_match {
-        // The match loop lives in `runner` (issue 6); it is not there yet.
-        // When it is, wrap it in a `web::FrameSource` here and `app.play` it.
-        let _ = args.seed;
-        anyhow::bail!(
-            "serve --match needs the match runner (crates/runner), which is not implemented yet; \
-             use --replay FILE or --image FILE"
-        );
+    if let (Some(config), Some(camera)) = (match_config, sim_camera) {
+        let live = runner::LiveMatch::spawn(config)?;
+        app.play(Box::new(SimCamera { live, camera }));
     } else if let Some(path) = &args.replay {
         let replay = web::ReplaySource::open(path)?;
         app.play(Box::new(replay));
@@ -71,4 +82,32 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     })
     .with_context(|| format!("serving on {addr}"))?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// A live simulated match, whose robots are projected to pixels with the
+/// simulated camera's calibration (not the one edited on the page).
+struct SimCamera {
+    live: runner::LiveMatch,
+    camera: vision::Calibration,
+}
+
+impl web::FrameSource for SimCamera {
+    fn next_tick(&mut self) -> Result<Option<web::Tick>, web::SourceError> {
+        self.live.next_tick()
+    }
+    fn capabilities(&self) -> web::Capabilities {
+        self.live.capabilities()
+    }
+    fn frame_count(&self) -> Option<u64> {
+        self.live.frame_count()
+    }
+    fn kind(&self) -> &'static str {
+        self.live.kind()
+    }
+    fn name(&self) -> String {
+        self.live.name()
+    }
+    fn calibration(&self) -> Option<vision::Calibration> {
+        Some(self.camera.clone())
+    }
 }
