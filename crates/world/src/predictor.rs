@@ -31,6 +31,10 @@ pub struct PredictorParams {
     /// Distance always allowed between consecutive accepted measurements
     /// on top of the speed limit, for measurement noise, mm. Default 60.
     pub jump_slack: f64,
+    /// An object seen again after missing frames farther than this from its
+    /// prediction starts a new track there (velocity unknown) instead of
+    /// being fused, mm. Default 150.
+    pub reacquire_distance: f64,
     /// Standard deviation of a robot position measurement, mm. Default 5
     /// (about one pixel).
     pub robot_position_sigma: f64,
@@ -59,6 +63,7 @@ impl Default for PredictorParams {
             robot_max_speed: 3000.0,
             ball_max_speed: 8000.0,
             jump_slack: 60.0,
+            reacquire_distance: 150.0,
             robot_position_sigma: 5.0,
             ball_position_sigma: 6.0,
             heading_sigma: 0.09,
@@ -267,7 +272,15 @@ impl Predictor {
                 Some(t) => {
                     t.predict_to(time, n, &params);
                     if t.plausible(&m, time, n, &params) {
-                        t.correct(m, time, n, &params);
+                        let predicted = Vec2::new(t.x.x, t.y.x);
+                        if t.missing > 0 && m.pos.distance(predicted) > params.reacquire_distance {
+                            // Back after a gap, far from where it was
+                            // predicted: fusing would turn the gap into a
+                            // huge velocity. Start afresh here.
+                            *t = Track::start(m, time, n, &params);
+                        } else {
+                            t.correct(m, time, n, &params);
+                        }
                         measured.push(id);
                         self.stats.accepted += 1;
                     } else {
@@ -579,6 +592,9 @@ mod tests {
         let e = p.estimate(ObjectId::Ball).unwrap();
         assert_eq!(e.status, TrackStatus::Seen);
         assert!(e.pos.distance(Vec2::new(2234.0, 709.0)) < 1.0, "{e:?}");
+        // Regression (seed 1 match, 10 s): fusing the reappearance made a
+        // 29 m/s ball; a fresh track knows no velocity yet.
+        assert!(e.vel.length() < 1.0, "{e:?}");
     }
 
     #[test]
