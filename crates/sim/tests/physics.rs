@@ -216,3 +216,43 @@ fn longer_kicks_kick_further() {
         "launch speeds {speeds:?}"
     );
 }
+
+#[test]
+fn a_ball_bounces_off_a_robot() {
+    let mut p = Physics::new(PhysicsParams::default(), 8).unwrap();
+    // robot side-on (facing +y), the ball rolled at its flank
+    let i = p.add_robot(Pose2d {
+        mm: [1500.0, 1100.0],
+        heading: std::f64::consts::FRAC_PI_2,
+    });
+    p.place_ball([1100.0, 1100.0], [1200.0, 0.0]);
+    run(&mut p, 0.6);
+    let v = p.ball_velocity_mm_s();
+    assert!(v[0] < -100.0, "bounced back: {v:?}");
+    assert!(p.ball_mm()[0] < 1500.0 - 90.0);
+    // the robot was pushed a little, not through
+    assert!(p.robot_pose(i).mm[0] >= 1500.0);
+}
+
+#[test]
+fn bad_physics_parameters_are_named() {
+    let mut bad = PhysicsParams::default();
+    bad.ball_radius_mm = -1.0;
+    assert!(
+        Physics::new(bad, 0)
+            .err()
+            .unwrap()
+            .contains("ball_radius_mm")
+    );
+    let mut bad = PhysicsParams::default();
+    bad.control_substeps = 0;
+    assert!(
+        Physics::new(bad, 0)
+            .err()
+            .unwrap()
+            .contains("control_substeps")
+    );
+    let mut bad = PhysicsParams::default();
+    bad.robot.slip = 0.9;
+    assert!(Physics::new(bad, 0).err().unwrap().contains("slip"));
+}
