@@ -175,16 +175,48 @@ pub fn fit_clicks(
         e.0 += 1;
         e.1.extend(kept);
     }
-    Ok(samples
-        .into_iter()
-        .map(|(colour, (clicks, px))| {
+    // hue limits per colour: the samples' spread plus the margin, inside
+    // the built-in range
+    let mut hue: BTreeMap<ColourName, (u16, u16)> = samples
+        .iter()
+        .map(|(&colour, (_, px))| {
             let (lo, hi) = click_hue_range(colour);
             let h_min = px.iter().map(|p| p[0]).min().unwrap_or(lo);
             let h_max = px.iter().map(|p| p[0]).max().unwrap_or(hi);
+            (
+                colour,
+                (
+                    h_min.saturating_sub(HUE_MARGIN).max(lo),
+                    (h_max + HUE_MARGIN).min(hi),
+                ),
+            )
+        })
+        .collect();
+    // pink and red are hue neighbours (pink dots were taken for the ball in
+    // 2016): when both are clicked and their samples do not overlap, the
+    // margins stop half way between them
+    if let (Some((_, pk)), Some((_, rd))) = (
+        samples.get(&ColourName::Pink),
+        samples.get(&ColourName::Red),
+    ) {
+        let pink_max = pk.iter().map(|p| p[0]).max().unwrap_or(0);
+        let red_min = rd.iter().map(|p| p[0]).min().unwrap_or(0);
+        if pink_max < red_min {
+            let mid = (pink_max + red_min).div_ceil(2);
+            if let Some(h) = hue.get_mut(&ColourName::Pink) {
+                h.1 = h.1.min(mid);
+            }
+            if let Some(h) = hue.get_mut(&ColourName::Red) {
+                h.0 = h.0.max(mid);
+            }
+        }
+    }
+    Ok(samples
+        .into_iter()
+        .map(|(colour, (clicks, px))| {
             let s_min = px.iter().map(|p| p[1]).min().unwrap_or(0);
             let v_min = px.iter().map(|p| p[2]).min().unwrap_or(0);
-            let mut h0 = h_min.saturating_sub(HUE_MARGIN).max(lo);
-            let mut h1 = (h_max + HUE_MARGIN).min(hi);
+            let (mut h0, mut h1) = hue[&colour];
             // a range wholly past 180 is stored below 180
             if h0 >= 180 {
                 h0 -= 180;
@@ -341,6 +373,36 @@ mod tests {
         let [h, _, _] = rgb_to_hsv(230, 20, 50);
         assert_eq!(two.min[0], h - HUE_MARGIN);
         assert_eq!(two.max[0], 186);
+    }
+
+    #[test]
+    fn pink_and_red_clicked_together_split_their_hue_gap() {
+        // left: pink H 174, right: red H 1
+        let mut data = frame_of([230, 20, 60], 10, 4);
+        for y in 0..4 {
+            for x in 5..10 {
+                let i = (y * 10 + x) * 3;
+                data[i..i + 3].copy_from_slice(&[230, 30, 20]);
+            }
+        }
+        let f = RgbFrame::new_checked(10, 4, &data).unwrap();
+        let [hp, _, _] = rgb_to_hsv(230, 20, 60);
+        let [hr, _, _] = rgb_to_hsv(230, 30, 20);
+        let mid = (hp + hr + 180).div_ceil(2);
+        assert_eq!((hp, hr, mid), (174, 1, 178));
+        let fits = fit_clicks(
+            &f,
+            &["pink=1,1".parse().unwrap(), "red=8,1".parse().unwrap()],
+        )
+        .unwrap();
+        assert_eq!(fits[&ColourName::Pink].range.max[0], mid);
+        assert_eq!(
+            fits[&ColourName::Red].range.min[0],
+            mid - 180 * (mid >= 180) as u16
+        );
+        // alone, each keeps its full margin
+        let red = fit_clicks(&f, &["red=8,1".parse().unwrap()]).unwrap();
+        assert_eq!(red[&ColourName::Red].range.min[0], hr + 180 - HUE_MARGIN);
     }
 
     #[test]

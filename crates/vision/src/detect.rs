@@ -30,8 +30,9 @@ pub struct DetectorParams {
     pub centre_area: (f64, f64),
     /// Marker (pink/green dot) blob area range. Default 5..=300.
     pub marker_area: (f64, f64),
-    /// Ball blob area range. Default 15..=500 (a 49 mm ball is about 10 px
-    /// across, 80 px of area; blurred or smeared frames make it larger).
+    /// Ball blob area range. Default 30..=500 (a 49 mm ball is about 10 px
+    /// across, 80 px of area; blurred or smeared frames make it larger,
+    /// the lens smaller near the corners).
     pub ball_area: (f64, f64),
     /// Shortest bounding-box side of a ball, px. Default 5 (red fringes of
     /// walls and lines are 1 to 4 px thin).
@@ -54,7 +55,7 @@ impl Default for DetectorParams {
             dot_distance_px: 11.0,
             centre_area: (12.0, 400.0),
             marker_area: (5.0, 300.0),
-            ball_area: (15.0, 500.0),
+            ball_area: (30.0, 500.0),
             ball_min_side_px: 5.0,
             min_confidence: 0.15,
             max_blob_side_px: 26.0,
@@ -392,7 +393,8 @@ impl Detector {
                         }
                     }
                 }
-                if let Some(cand) = best {
+                if let Some(mut cand) = best {
+                    cand.confidence *= clutter_factor(&cand, blobs, half, s2);
                     cands.push(cand);
                 }
             }
@@ -447,7 +449,7 @@ impl Detector {
                     b.width().min(b.height()) as f64,
                     b.width().max(b.height()) as f64,
                 );
-                lo >= p.ball_min_side_px * s && hi <= 2.0 * lo && b.fill() >= 0.45
+                lo >= p.ball_min_side_px * s && hi <= 2.0 * lo && b.fill() >= 0.55
             })
             .filter(|b| {
                 let bc = centroid(b);
@@ -455,6 +457,29 @@ impl Detector {
                     .iter()
                     .any(|c| dist(centroid(&c.centre), bc) < plate_r)
                     && !accepted_centres.iter().any(|&a| dist(a, bc) < plate_r)
+            })
+            .filter(|b| {
+                // one of a group of dots (a plate whose centre dot was not
+                // seen): other dot-sized marker or red blobs a dot spacing away
+                let bc = centroid(b);
+                let near = [ColourName::Red, ColourName::Pink, ColourName::Green]
+                    .iter()
+                    .flat_map(|&c| col(c).iter())
+                    .filter(|o| sized(o, p.marker_area))
+                    .filter(|o| {
+                        let d = dist(centroid(o), bc);
+                        d > 0.6 * dd && d < 2.8 * dd
+                    })
+                    .count();
+                near < 2
+            })
+            .filter(|b| {
+                // a pink dot whose redder pixels pass the red thresholds is
+                // mostly pink, unlike the ball, which is red throughout
+                let bc = centroid(b);
+                !col(ColourName::Pink).iter().any(|pb| {
+                    dist(centroid(pb), bc) < 3.0 && (b.area as f64) < 0.7 * pb.area as f64
+                })
             })
             .find(|b| fg.on_pitch(centroid(b)))
             .map(|b| {
@@ -549,7 +574,9 @@ fn identify(
     let mut conf: f64 = match (same.len(), odd_dot.is_some()) {
         (3, true) => 1.0,
         (2, true) => 0.6,
-        (3, false) => 0.4,
+        // heading from the odd dot's inferred place: a hint only (the
+        // corner dots are not a regular square)
+        (3, false) => 0.25,
         (1, true) => 0.35,
         _ => 0.3,
     };
@@ -592,6 +619,42 @@ fn identify(
         heading_deg,
         confidence: conf.clamp(0.0, 1.0),
     })
+}
+
+/// Evidence against a plate beyond its own dots: stray blobs of any colour
+/// in its window (noise, fringes, another object), and tiny markers (noise
+/// specks rather than 45 mm dots, which are about 60 px at 640 x 480).
+fn clutter_factor(cand: &PlateCandidate, blobs: &[Vec<Blob>; 5], half: f64, s2: f64) -> f64 {
+    let cc = centroid(&cand.centre);
+    let own: Vec<&Blob> = std::iter::once(&cand.centre)
+        .chain(cand.role_dots.iter())
+        .chain(cand.odd_dot.iter())
+        .collect();
+    let overlaps = |a: &Blob, b: &Blob| {
+        a.x_max + 1 >= b.x_min
+            && b.x_max + 1 >= a.x_min
+            && a.y_max + 1 >= b.y_min
+            && b.y_max + 1 >= a.y_min
+    };
+    let stray = blobs
+        .iter()
+        .flatten()
+        .filter(|b| b.area as f64 >= 8.0 * s2)
+        .filter(|b| (b.cx - cc[0]).abs() <= half && (b.cy - cc[1]).abs() <= half)
+        .filter(|b| !own.iter().any(|o| overlaps(o, b)))
+        .count();
+    let smallest = cand
+        .role_dots
+        .iter()
+        .chain(cand.odd_dot.iter())
+        .map(|b| b.area as f64)
+        .fold(f64::INFINITY, f64::min);
+    let size = if smallest.is_finite() {
+        (smallest / (20.0 * s2)).clamp(0.3, 1.0)
+    } else {
+        1.0
+    };
+    0.9f64.powi(stray.min(10) as i32) * size
 }
 
 /// Inclusive pixel rectangle `(x0, y0, x1, y1)` of a square window.

@@ -370,6 +370,15 @@ mod lensfit {
         };
         let e = find_chessboard(&blank, PATTERN).unwrap_err();
         assert!(e.to_string().contains("no chessboard"), "{e}");
+        let short = GreyImage {
+            width: 640,
+            height: 480,
+            data: vec![0.0; 100],
+        };
+        let e = find_chessboard(&short, PATTERN).unwrap_err();
+        assert!(e.to_string().contains("buffer"), "{e}");
+        let tiny = GreyImage::from_luma8(8, 8, &[0; 64]).unwrap();
+        assert!(find_chessboard(&tiny, PATTERN).is_err());
         // a board with two of its corner columns off the image
         let cam = camera_2016();
         let pose = Pose {
@@ -489,7 +498,9 @@ mod lensfit {
         };
         held.fixed[0] = true;
         held.fixed[1] = true;
+        let t = std::time::Instant::now();
         let fit_held = calibrate(&board_points(PATTERN, 1.0), &views, 640, 480, &held).unwrap();
+        eprintln!("fit with fx, fy held: {:.2?}", t.elapsed());
         eprintln!("standard deviations of the free fit: {:?}", cal.fit.std_dev);
         eprintln!(
             "fx, fy held at the 2016 values: rms {:.5} px, {:?}",
@@ -625,4 +636,38 @@ mod lensfit {
         eprintln!("dimmed + noise + JPEG 60: corners within {worst:.3} px of the clean frame's");
         assert!(worst < 0.5, "corners moved by up to {worst:.3} px");
     }
+}
+
+#[test]
+#[ignore]
+fn tmp_timing() {
+    let files = chessboard_files();
+    let t = std::time::Instant::now();
+    let imgs: Vec<GreyImage> = files
+        .iter()
+        .map(|p| vision::lensfit::load_grey(p).unwrap())
+        .collect();
+    let t_load = t.elapsed();
+    let t = std::time::Instant::now();
+    let views: Vec<Vec<[f64; 2]>> = imgs
+        .iter()
+        .map(|i| find_chessboard(i, PATTERN).unwrap())
+        .collect();
+    let t_det = t.elapsed();
+    let t = std::time::Instant::now();
+    let fit = calibrate(
+        &board_points(PATTERN, 1.0),
+        &views,
+        640,
+        480,
+        &FitOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "TIMING load {t_load:.2?} detect {t_det:.2?} ({:.1} ms/image, one thread) fit {:.2?} rms {:.4} it {}",
+        t_det.as_secs_f64() * 1000.0 / 48.0,
+        t.elapsed(),
+        fit.rms,
+        fit.iterations
+    );
 }

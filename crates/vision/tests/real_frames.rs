@@ -32,7 +32,9 @@ fn run(l: &Label, cal: &Calibration) -> Score {
 fn check(l: &Label, s: &Score, what: &str) {
     for r in &s.robots {
         let who = format!("{} {} {} {}", l.image, what, r.team.name(), r.role.name());
-        let c = r.centre_err.unwrap_or_else(|| panic!("{who}: not found ({s:?})"));
+        let c = r
+            .centre_err
+            .unwrap_or_else(|| panic!("{who}: not found ({s:?})"));
         let limit = KNOWN_CENTRE_MISSES
             .iter()
             .find(|k| k.0 == l.image && k.1 == r.team && k.2 == r.role)
@@ -41,10 +43,21 @@ fn check(l: &Label, s: &Score, what: &str) {
         let h = r.heading_err.unwrap();
         assert!(h <= HEADING_DEG, "{who}: heading off by {h:.1} deg");
     }
-    assert!(s.extra.is_empty(), "{} {what}: invented {:?}", l.image, s.extra);
-    assert!(!s.ball_extra, "{} {what}: ball where there is none", l.image);
+    assert!(
+        s.extra.is_empty(),
+        "{} {what}: invented {:?}",
+        l.image,
+        s.extra
+    );
+    assert!(
+        !s.ball_extra,
+        "{} {what}: ball where there is none",
+        l.image
+    );
     if l.ball.is_some() {
-        let e = s.ball_err.unwrap_or_else(|| panic!("{} {what}: ball not found", l.image));
+        let e = s
+            .ball_err
+            .unwrap_or_else(|| panic!("{} {what}: ball not found", l.image));
         assert!(e <= BALL_PX, "{} {what}: ball off by {e:.2} px", l.image);
     }
 }
@@ -56,7 +69,11 @@ fn frame_meets_bars(image: &str) {
         for reverse in [false, true] {
             let cal = common::calibrate_from(&l, &img, per, reverse);
             let s = run(&l, &cal);
-            check(&l, &s, &format!("({per} click(s) per colour, reverse {reverse})"));
+            check(
+                &l,
+                &s,
+                &format!("({per} click(s) per colour, reverse {reverse})"),
+            );
         }
     }
 }
@@ -112,13 +129,26 @@ fn empty_pitch_gives_nothing() {
     let l = common::label("empty-pitch303.png");
     let img = common::load("empty-pitch303.png");
     let mut cals = vec![Calibration::default()];
-    for other in ["pitch1.png", "bg0.png", "blurred-7501adb.jpg", "interference.png"] {
-        cals.push(common::calibrate(&common::label(other), &common::load(other), 2));
+    for other in [
+        "pitch1.png",
+        "bg0.png",
+        "blurred-7501adb.jpg",
+        "interference.png",
+    ] {
+        cals.push(common::calibrate(
+            &common::label(other),
+            &common::load(other),
+            2,
+        ));
     }
     for cal in &cals {
         let mut det = Detector::new(cal).unwrap();
         let d = det.detect(RgbFrame::from_image(&img).unwrap()).unwrap();
-        assert!(d.robots.is_empty() && d.ball.is_none(), "{:?}: {d:?}", cal.colours);
+        assert!(
+            d.robots.is_empty() && d.ball.is_none(),
+            "{:?}: {d:?}",
+            cal.colours
+        );
         let s = common::score(&l, &d);
         assert!(s.extra.is_empty());
     }

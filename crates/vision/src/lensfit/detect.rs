@@ -142,6 +142,12 @@ impl PatternSize {
 pub enum DetectError {
     #[error("pattern {cols} x {rows} is not supported (need at least 3 x 2 inner corners)")]
     BadPattern { cols: usize, rows: usize },
+    #[error("image buffer holds {len} values, not {width} x {height}")]
+    BadBuffer {
+        width: usize,
+        height: usize,
+        len: usize,
+    },
     #[error("image {width} x {height} is too small to hold a chessboard")]
     TooSmall { width: usize, height: usize },
     #[error(
@@ -173,6 +179,13 @@ pub fn find_chessboard(
         return Err(DetectError::BadPattern {
             cols: pattern.cols,
             rows: pattern.rows,
+        });
+    }
+    if img.width.checked_mul(img.height) != Some(img.data.len()) {
+        return Err(DetectError::BadBuffer {
+            width: img.width,
+            height: img.height,
+            len: img.data.len(),
         });
     }
     if img.width < 32 || img.height < 32 {
@@ -365,6 +378,8 @@ fn find_lattice(
         let (imin, imax, jmin, jmax) = extent(&grid);
         let (ni, nj) = ((imax - imin + 1) as usize, (jmax - jmin + 1) as usize);
         let (long, short) = (ni.max(nj), ni.min(nj));
+        // seeding again inside a grown lattice grows (nearly) the same
+        // lattice: its members need not seed again
         if grid.len() >= 6 {
             for &idx in grid.values() {
                 tried_in_lattice[idx] = true;

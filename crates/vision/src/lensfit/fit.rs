@@ -14,7 +14,7 @@
 
 use super::linalg::{
     Mat3, cholesky_solve, cross, mat3_mul, mat3_vec, nearest_rotation, norm, null_vector,
-    rodrigues, rodrigues_inverse,
+    rodrigues, rodrigues_inverse, schur_solve,
 };
 use crate::camera::CameraModel;
 
@@ -513,10 +513,14 @@ fn standard_deviations(
     } else {
         f64::NAN
     };
+    let zeros = vec![0.0; n];
+    let Some((_, schur)) = schur_solve(&a, n, free.len(), &zeros) else {
+        return out.map(|_| f64::NAN);
+    };
     for (c, &gi) in free.iter().enumerate() {
-        let mut e = vec![0.0; n];
+        let mut e = vec![0.0; free.len()];
         e[c] = 1.0;
-        out[gi] = match cholesky_solve(&a, n, &e) {
+        out[gi] = match cholesky_solve(&schur, free.len(), &e) {
             Some(x) if x[c] >= 0.0 => (x[c] * variance).sqrt(),
             _ => f64::NAN,
         };
@@ -606,7 +610,7 @@ fn lm(
                 damped[i * n + i] += lambda * a[i * n + i].max(floor);
             }
             let neg: Vec<f64> = grad.iter().map(|x| -x).collect();
-            let Some(delta) = cholesky_solve(&damped, n, &neg) else {
+            let Some((delta, _)) = schur_solve(&damped, n, nf, &neg) else {
                 lambda *= 10.0;
                 continue;
             };

@@ -86,9 +86,9 @@ pub fn null_vector(a: &[f64], rows: usize, n: usize) -> Vec<f64> {
     vecs.into_iter().next().expect("n > 0")
 }
 
-/// Solve `A x = b` for symmetric positive definite `A` (`n x n`,
-/// row-major) by Cholesky. `None` when `A` is not positive definite.
-pub fn cholesky_solve(a: &[f64], n: usize, b: &[f64]) -> Option<Vec<f64>> {
+/// Cholesky factor `L` (row-major, lower) of the symmetric positive
+/// definite `n x n` matrix `a`. `None` when `a` is not positive definite.
+pub fn cholesky_factor(a: &[f64], n: usize) -> Option<Vec<f64>> {
     let mut l = vec![0.0; n * n];
     for i in 0..n {
         for j in 0..=i {
@@ -106,6 +106,11 @@ pub fn cholesky_solve(a: &[f64], n: usize, b: &[f64]) -> Option<Vec<f64>> {
             }
         }
     }
+    Some(l)
+}
+
+/// Solve `L L^T x = b` with a factor from [`cholesky_factor`].
+pub fn cholesky_apply(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; n];
     for i in 0..n {
         let mut s = b[i];
@@ -122,7 +127,81 @@ pub fn cholesky_solve(a: &[f64], n: usize, b: &[f64]) -> Option<Vec<f64>> {
         }
         x[i] = s / l[i * n + i];
     }
+    x
+}
+
+/// Solve `A x = b` for symmetric positive definite `A` (`n x n`,
+/// row-major) by Cholesky. `None` when `A` is not positive definite.
+pub fn cholesky_solve(a: &[f64], n: usize, b: &[f64]) -> Option<Vec<f64>> {
+    let l = cholesky_factor(a, n)?;
+    let x = cholesky_apply(&l, n, b);
     x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// Solve the symmetric positive definite system `A x = b` whose unknowns
+/// are `nf` shared ones followed by blocks of 6 that couple only with the
+/// shared ones (bundle adjustment: intrinsics, then one pose per view), by
+/// the Schur complement. Also returns the Schur complement `S` (`nf x nf`),
+/// whose inverse is the shared block of `A^-1`. `None` when not positive
+/// definite.
+pub fn schur_solve(a: &[f64], n: usize, nf: usize, b: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    const P: usize = 6;
+    if n < nf || (n - nf) % P != 0 {
+        return None;
+    }
+    let nv = (n - nf) / P;
+    let mut s = vec![0.0; nf * nf];
+    for i in 0..nf {
+        s[i * nf..(i + 1) * nf].copy_from_slice(&a[i * n..i * n + nf]);
+    }
+    let mut rs = b[..nf].to_vec();
+    // per block: X = C^-1 B^T (P x nf, row-major) and y = C^-1 b_v
+    let mut xs = Vec::with_capacity(nv);
+    let mut ys = Vec::with_capacity(nv);
+    for v in 0..nv {
+        let off = nf + P * v;
+        let mut c = vec![0.0; P * P];
+        for i in 0..P {
+            c[i * P..(i + 1) * P].copy_from_slice(&a[(off + i) * n + off..(off + i) * n + off + P]);
+        }
+        let l = cholesky_factor(&c, P)?;
+        let mut x = vec![0.0; P * nf];
+        for k in 0..nf {
+            let col: Vec<f64> = (0..P).map(|i| a[k * n + off + i]).collect();
+            let sol = cholesky_apply(&l, P, &col);
+            for i in 0..P {
+                x[i * nf + k] = sol[i];
+            }
+        }
+        let y = cholesky_apply(&l, P, &b[off..off + P]);
+        // S -= B X, rs -= B y
+        for i in 0..nf {
+            let brow = &a[i * n + off..i * n + off + P];
+            for j in 0..nf {
+                let mut acc = 0.0;
+                for q in 0..P {
+                    acc += brow[q] * x[q * nf + j];
+                }
+                s[i * nf + j] -= acc;
+            }
+            rs[i] -= (0..P).map(|q| brow[q] * y[q]).sum::<f64>();
+        }
+        xs.push(x);
+        ys.push(y);
+    }
+    let da = if nf > 0 {
+        cholesky_solve(&s, nf, &rs)?
+    } else {
+        Vec::new()
+    };
+    let mut out = da.clone();
+    for v in 0..nv {
+        for i in 0..P {
+            let corr: f64 = (0..nf).map(|k| xs[v][i * nf + k] * da[k]).sum();
+            out.push(ys[v][i] - corr);
+        }
+    }
+    out.iter().all(|v| v.is_finite()).then_some((out, s))
 }
 
 pub type Mat3 = [[f64; 3]; 3];
@@ -283,6 +362,48 @@ mod tests {
         assert!((4.0 * x[0] + 2.0 * x[1] - 2.0).abs() < 1e-12);
         assert!((2.0 * x[0] + 3.0 * x[1] - 1.0).abs() < 1e-12);
         assert!(cholesky_solve(&[1.0, 2.0, 2.0, 1.0], 2, &[1.0, 1.0]).is_none());
+    }
+
+    #[test]
+    fn schur_solve_matches_dense_solve() {
+        // 2 shared unknowns, 2 blocks of 6: A = M^T M + I with the block
+        // pattern, b arbitrary
+        let (nf, n) = (2usize, 14usize);
+        let mut a = vec![0.0; n * n];
+        let mut seed = 1u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            ((seed >> 16) & 0x7fff) as f64 / 32768.0 - 0.5
+        };
+        for r in 0..40 {
+            let block = r % 2;
+            let mut row = vec![0.0; n];
+            for v in row.iter_mut().take(nf) {
+                *v = rnd();
+            }
+            for k in 0..6 {
+                row[nf + 6 * block + k] = rnd();
+            }
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] += row[i] * row[j];
+                }
+            }
+        }
+        for i in 0..n {
+            a[i * n + i] += 0.1;
+        }
+        let b: Vec<f64> = (0..n).map(|i| i as f64 - 3.0).collect();
+        let dense = cholesky_solve(&a, n, &b).unwrap();
+        let (x, _) = schur_solve(&a, n, nf, &b).unwrap();
+        for i in 0..n {
+            assert!(
+                (x[i] - dense[i]).abs() < 1e-9,
+                "{i}: {} vs {}",
+                x[i],
+                dense[i]
+            );
+        }
     }
 
     #[test]
