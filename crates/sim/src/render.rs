@@ -110,7 +110,7 @@ pub mod palette {
     pub const ROOM_FLOOR: [f32; 3] = [62.0, 60.0, 56.0];
     pub const GOAL_FLOOR: [f32; 3] = [58.0, 56.0, 52.0];
     pub const CHASSIS: [f32; 3] = [42.0, 42.0, 45.0];
-    pub const PLATE: [f32; 3] = [38.0, 98.0, 46.0];
+    pub const PLATE: [f32; 3] = [34.0, 86.0, 42.0];
     pub const YELLOW: [f32; 3] = [222.0, 214.0, 60.0];
     pub const BLUE: [f32; 3] = [45.0, 135.0, 210.0];
     pub const PINK: [f32; 3] = [232.0, 88.0, 168.0];
