@@ -9,6 +9,7 @@ pub mod detect;
 pub mod frame;
 pub mod lensfit;
 pub mod segment;
+pub mod tracker;
 pub mod types;
 
 pub use calibration::{Calibration, CalibrationError, ColourName, Geometry, HsvRange};
@@ -16,4 +17,5 @@ pub use camera::{CameraModel, Homography};
 pub use detect::{Detector, DetectorParams};
 pub use frame::{RgbFrame, VisionError, load_rgb};
 pub use segment::{Blob, Smoothing};
+pub use tracker::{Tracker, Velocities};
 pub use types::{BallDetection, Detections, RobotDetection, Role, Team};
