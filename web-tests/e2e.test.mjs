@@ -191,6 +191,48 @@ test('sim-rendered frame: the live view draws exactly the robots of the ground t
   await page.close();
 });
 
+test('live simulated match: frames arrive with all four robots and their decisions; pause and step; calibrate on the live frame', async () => {
+  const url = await startServer(['--match', '--seed', '1', '--calibration', path.join(TMP, 'match.toml')]);
+  const { page, problems } = await newPage();
+  await page.goto(url + '/');
+  await page.waitForFunction(() => window.touchline.images >= 3 && window.touchline.ticks >= 10, null, { timeout: 30000 });
+  const tick = await page.evaluate(() => window.touchline.lastTick);
+  assert.equal(tick.width, 640);
+  const key = (r) => `${r.team}/${r.role}`;
+  assert.deepEqual(tick.robots.map(key).sort(), ['blue/green', 'blue/pink', 'yellow/green', 'yellow/pink']);
+  for (const r of tick.robots) assert.ok(r.goal && r.action, `robot ${key(r)} has no goal/action`);
+  const rows = await page.$$eval('#robots tbody tr', (trs) => trs.map((tr) => `${tr.dataset.team}/${tr.dataset.role}:${tr.children[3].textContent}`));
+  assert.equal(rows.length, 4);
+  const drawn = await page.evaluate(() => window.touchline.drawn.filter((d) => d.kind === 'robot'));
+  assert.deepEqual(drawn.map(key).sort(), tick.robots.map(key).sort());
+  // The world's robots are drawn where vision saw them (same camera).
+  for (const d of tick.detections.robots) {
+    const w = drawn.find((r) => key(r) === key(d));
+    assert.ok(w && Math.hypot(w.x - d.px[0], w.y - d.px[1]) < 15, `${key(d)}: world ${w && [w.x, w.y]} vs seen ${d.px}`);
+  }
+  assert.match(await page.textContent('#stats'), /vision/);
+  await page.screenshot({ path: path.join(ARTIFACTS, 'web-match.png') });
+  await page.click('#play');
+  await page.waitForFunction(() => window.touchline.status.paused);
+  await page.waitForTimeout(200);
+  const paused = await page.evaluate(() => window.touchline.lastTick.frame);
+  await page.click('#step');
+  await page.waitForFunction((f) => window.touchline.lastTick.frame === f + 1, paused, { timeout: 10000 });
+
+  // The calibration page takes the live (rendered) frame.
+  const cal = await context.newPage();
+  await cal.goto(url + '/calibrate');
+  await cal.click('#live-frame');
+  await cal.waitForFunction(() => window.touchline.frame && /live frame/.test(document.getElementById('frame-origin').textContent), null, { timeout: 10000 });
+  // Same frame, same calibration (the sim camera's): the same robots as the match's vision saw.
+  const seen = await page.evaluate(() => window.touchline.lastTick.detections.robots.length);
+  await cal.waitForFunction((n) => new RegExp(`detections: ${n} robot`).test(document.getElementById('detections-message').textContent), seen, { timeout: 10000 });
+  await cal.screenshot({ path: path.join(ARTIFACTS, 'web-match-calibrate.png') });
+  await cal.close();
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
 // `min = [..]` of `[colours.NAME]` in the saved TOML (arrays may span lines).
 function tomlColour(text, name, key) {
   const start = text.indexOf(`[colours.${name}]`);

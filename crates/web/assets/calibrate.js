@@ -37,7 +37,7 @@ function rangeOf(colour) {
 function apply(view) {
   state.view = view;
   state.corners = view.corners_px.map((p) => p.slice());
-  $('file').textContent = `${view.path}${view.file_exists ? '' : ' (new)'}${view.dirty ? ' · unsaved changes' : ' · saved'}`;
+  $('file').textContent = `${view.path}${!view.file_exists ? ' · not written yet' : view.dirty ? ' · unsaved changes' : ' · saved'}`;
   $('frame-origin').textContent = view.frame ? `${view.frame.origin} (${view.frame.width}×${view.frame.height})` : 'no frame: start serve with --image FILE, or use the live frame';
   const heading = view.calibration.plate.heading_offset_deg;
   $('heading').value = heading; $('heading-out').textContent = `${heading}°`;
@@ -187,7 +187,7 @@ function draw() {
     ctx.restore();
   }
   if ($('show-detections').checked && state.detections) {
-    for (const r of state.detections.robots) TL.robot(ctx, r.px[0], r.px[1], r.heading_deg, r.team, r.role, `${r.team} ${r.role}`, { radius: 14 });
+    for (const r of state.detections.robots) TL.robot(ctx, r.px[0], r.px[1], r.heading_deg, r.team, r.role, `${r.team[0].toUpperCase()}${r.role[0]}`, { radius: 14 });
     if (state.detections.ball) { const b = state.detections.ball; ctx.strokeStyle = '#fff'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(b.px[0], b.px[1], 9, 0, 2 * Math.PI); ctx.stroke(); }
   }
   for (const c of state.clicks.slice(-10)) {

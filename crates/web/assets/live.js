@@ -92,13 +92,41 @@ function draw() {
     TL.ball(fctx, t.ball.px[0], t.ball.px[1]);
     drawn.push({ kind: 'ball', x: t.ball.px[0], y: t.ball.px[1] });
   }
+  const labels = [];
   for (const r of t.robots || []) {
     if (!r.px) continue;
-    const label = `${r.id} ${r.role}${r.goal ? ' · ' + r.goal : ''}${r.action ? ' / ' + r.action : ''}`;
-    TL.robot(fctx, r.px[0], r.px[1], r.heading_px_deg, r.team, r.role, label, { alpha: r.lost ? 0.4 : 1 });
+    TL.robot(fctx, r.px[0], r.px[1], r.heading_px_deg, r.team, r.role, null, { alpha: r.lost ? 0.4 : 1 });
     drawn.push({ kind: 'robot', id: r.id, team: r.team, role: r.role, x: r.px[0], y: r.px[1] });
+    const lines = [`${r.team[0].toUpperCase()}${r.id} ${r.role}${r.lost ? ' (lost)' : ''}`];
+    if ($('show-decisions').checked && (r.goal || r.action)) lines.push(`${r.goal || '–'} / ${r.action || '–'}`);
+    labels.push({ x: r.px[0], y: r.px[1], lines, team: r.team });
   }
+  placeLabels(labels);
   state.drawn = drawn;
+}
+
+// Robot labels beside their markers, moved down until they overlap no other.
+function placeLabels(labels) {
+  // Markers are obstacles too: a label must not hide a robot.
+  const placed = labels.map((l) => ({ x: l.x - 18, y: l.y - 18, w: 36, h: 36 }));
+  fctx.save();
+  fctx.font = 'bold 12px system-ui, sans-serif';
+  for (const l of labels) {
+    const w = Math.max(...l.lines.map((s) => fctx.measureText(s).width)) + 4;
+    const h = 14 * l.lines.length;
+    let x = l.x + 20 + w > frameCanvas.width ? l.x - 20 - w : l.x + 20;
+    let y = Math.max(0, l.y - 22);
+    const hits = (y) => placed.some((p) => x < p.x + p.w && p.x < x + w && y < p.y + p.h && p.y < y + h);
+    for (let i = 0; i < 40 && hits(y); i++) y += 7;
+    placed.push({ x, y, w, h });
+    fctx.fillStyle = 'rgba(0,0,0,0.45)';
+    fctx.fillRect(x, y, w, h);
+    l.lines.forEach((s, i) => {
+      fctx.fillStyle = i === 0 ? TL.teamColour[l.team] : '#fff';
+      fctx.fillText(s, x + 2, y + 11 + 14 * i);
+    });
+  }
+  fctx.restore();
 }
 
 // The pitch in millimetres, x right, y up; 2016 markings.
@@ -175,4 +203,5 @@ $('step').onclick = () => send({ cmd: 'step' });
 $('speed').onchange = () => send({ cmd: 'speed', value: Number($('speed').value) });
 $('seek').onchange = () => send({ cmd: 'seek', frame: Number($('seek').value) });
 $('show-detections').onchange = draw;
+$('show-decisions').onchange = draw;
 connect();
