@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod live;
+pub mod pitch;
 pub mod replay;
 pub mod sim_match;
 pub mod stats;

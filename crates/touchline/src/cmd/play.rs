@@ -1,10 +1,186 @@
-use std::process::ExitCode;
+//! `touchline play`: one team on a real pitch. Camera frames (ffmpeg pipe
+//! or image files) -> vision -> world -> planners -> comms manager ->
+//! serial radio stick. This module is the real-time loop (the only place
+//! that reads the clock); the loop's parts are `runner::pitch`.
 
-use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::mpsc::{RecvTimeoutError, TrySendError, sync_channel};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use comms::{Clock, CommsConfig, SerialConfig, SerialLink, StickConfig, setup_stick};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum TeamArg {
+    Yellow,
+    Blue,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SideArg {
+    Left,
+    Right,
+}
 
 #[derive(Args)]
-pub struct PlayArgs {}
+pub struct PlayArgs {
+    /// Frames: a V4L2 camera (/dev/video0) or a video file, read through
+    /// ffmpeg (which must be installed); or a directory of PNG/JPEG files,
+    /// a pattern like 'frames/*.png', or one image file.
+    #[arg(long, value_name = "DEVICE_OR_FILE")]
+    pub camera: String,
+    /// Serial port of the radio stick, e.g. /dev/ttyACM0.
+    #[arg(long, value_name = "PORT")]
+    pub radio: String,
+    /// Our team's plate colour.
+    #[arg(long, value_enum)]
+    pub team: TeamArg,
+    /// The goal we defend (default: yellow left, blue right).
+    #[arg(long, value_enum)]
+    pub defend: Option<SideArg>,
+    /// Calibration file (colours, camera, pitch), e.g. from `touchline
+    /// calibrate` or the web UI.
+    #[arg(long, value_name = "FILE")]
+    pub calibration: PathBuf,
+    /// Set the radio stick up first on this channel (AT commands, as
+    /// `touchline radio setup`); without it the stick must already be set up.
+    #[arg(long, value_name = "N")]
+    pub stick_channel: Option<u8>,
+    /// Frames per second for image files (a camera or video sets its own pace).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Stop after this many seconds (default: when the input ends).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+}
 
-pub fn run(_args: PlayArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("this subcommand is not implemented yet")
+struct WallClock(Instant);
+
+impl Clock for WallClock {
+    fn now(&mut self) -> Duration {
+        self.0.elapsed()
+    }
+    fn sleep(&mut self, d: Duration) {
+        std::thread::sleep(d);
+    }
+}
+
+/// How often the loop wakes up to poll the radio and run due planners.
+const TICK: Duration = Duration::from_millis(2);
+
+pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
+    if !(args.fps.is_finite() && (1.0..=240.0).contains(&args.fps)) {
+        anyhow::bail!("--fps must be 1 to 240, got {}", args.fps);
+    }
+    let limit = match args.duration {
+        Some(d) if !(d.is_finite() && d > 0.0) => {
+            anyhow::bail!("--duration must be a positive number of seconds, got {d}")
+        }
+        Some(d) => Some(Duration::from_secs_f64(d)),
+        None => None,
+    };
+    let calibration = vision::Calibration::load(&args.calibration)
+        .with_context(|| format!("calibration {}", args.calibration.display()))?;
+    let team = match args.team {
+        TeamArg::Yellow => vision::Team::Yellow,
+        TeamArg::Blue => vision::Team::Blue,
+    };
+    let side = match (args.defend, team) {
+        (Some(SideArg::Left), _) | (None, vision::Team::Yellow) => world::Side::Left,
+        (Some(SideArg::Right), _) | (None, vision::Team::Blue) => world::Side::Right,
+    };
+    let size = [calibration.camera.width, calibration.camera.height];
+    let mut input = runner::pitch::FrameInput::open(&args.camera, size)?;
+
+    let mut clock = WallClock(Instant::now());
+    let mut link = SerialLink::open(SerialConfig::new(args.radio.clone()), clock.now())
+        .with_context(|| format!("cannot use the radio stick on {}", args.radio))?;
+    if let Some(channel) = args.stick_channel {
+        let config = StickConfig::new(channel);
+        config.validate()?;
+        setup_stick(&mut link, config, &mut clock, Duration::from_millis(2))
+            .with_context(|| format!("set-up of the radio stick on {} failed", args.radio))?;
+        eprintln!("radio stick on {} set up on channel {channel}", args.radio);
+    }
+    // A new sequence number range per run: the robots drop a repeat of the
+    // last number they executed, and they may still remember the last run's.
+    let wall = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let team_config = runner::TeamConfig {
+        comms: CommsConfig {
+            first_sequence: (wall.as_millis() % 60_000) as u16 + 1,
+            seed: wall.as_nanos() as u64,
+            ..CommsConfig::default()
+        },
+        ..runner::TeamConfig::default()
+    };
+    let mut pitch =
+        runner::pitch::PitchController::new(&calibration, team, side, link, team_config)?;
+
+    // Frames arrive on their own thread (reading a camera blocks); the
+    // loop keeps only the newest if it falls behind.
+    let (tx, rx) = sync_channel::<Result<(Vec<u8>, [u32; 2]), String>>(1);
+    let paced = input.remaining().is_some();
+    let period = Duration::from_secs_f64(1.0 / args.fps);
+    let reader = std::thread::spawn(move || {
+        let start = Instant::now();
+        let mut n: u32 = 0;
+        loop {
+            if paced {
+                let due = period * n;
+                let now = start.elapsed();
+                if due > now {
+                    std::thread::sleep(due - now);
+                }
+            }
+            let mut rgb = Vec::new();
+            let item = match input.next_frame(&mut rgb) {
+                Ok(Some(s)) => Ok((rgb, s)),
+                Ok(None) => return,
+                Err(e) => Err(e.to_string()),
+            };
+            let failed = item.is_err();
+            match tx.try_send(item) {
+                Ok(()) | Err(TrySendError::Full(_)) => {}
+                Err(TrySendError::Disconnected(_)) => return,
+            }
+            if failed {
+                return;
+            }
+            n += 1;
+        }
+    });
+
+    let started = clock.now();
+    let mut ended = false;
+    while !ended {
+        let now = clock.now();
+        if limit.is_some_and(|l| now - started >= l) {
+            break;
+        }
+        match rx.recv_timeout(TICK) {
+            Ok(Ok((rgb, size))) => {
+                pitch.on_frame(size, &rgb, clock.now());
+            }
+            Ok(Err(e)) => anyhow::bail!("camera {}: {e}", args.camera),
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => ended = true,
+        }
+        let now = clock.now();
+        pitch.poll(now);
+        pitch.plan(now);
+    }
+    // Give the last programs a moment to be acked.
+    let until = clock.now() + Duration::from_millis(300);
+    while clock.now() < until {
+        pitch.poll(clock.now());
+        std::thread::sleep(TICK);
+    }
+    drop(rx);
+    let _ = reader.join();
+    eprint!("{}", pitch.report());
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,260 @@
+//! `touchline match`, `bench` and `play` end to end.
+
+#[path = "../../comms/tests/support/fake_stick.rs"]
+mod fake_stick;
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use fake_stick::{FakeStick, FirmwareRobot, StickBehaviour};
+use protocol::DeviceId;
+
+fn touchline(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_touchline"))
+        .args(args)
+        .output()
+        .expect("run touchline")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("touchline-cli-match-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn match_json_has_the_promised_fields() {
+    let out = touchline(&["match", "--duration", "2", "--seed", "4", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert!(
+        v["score"]["yellow"].is_u64() && v["score"]["blue"].is_u64(),
+        "{v}"
+    );
+    assert!(
+        (v["sim_seconds"].as_f64().unwrap() - 2.0).abs() < 0.05,
+        "{v}"
+    );
+    assert!(v["wall_seconds"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["frames"], 60);
+    assert!(v["vision"]["median_us"].as_f64().unwrap() > 0.0);
+    assert!(v["vision"]["detection_rate"].as_f64().unwrap() > 0.5, "{v}");
+    for k in ["sent", "resent", "acked", "lost"] {
+        assert!(v["radio"][k].is_u64(), "radio.{k}: {v}");
+    }
+    assert!(v["radio"]["sent"].as_u64().unwrap() > 0);
+    assert!(v["goals"].is_array() && v["possession"]["free"].is_f64());
+    assert!(v["planner"]["yellow"]["attacker"]["runs"].as_u64().unwrap() > 0);
+    assert!(v["planner"]["blue"]["defender"]["goals"].is_object());
+}
+
+#[test]
+fn match_text_summary_and_replay_the_viewer_opens() {
+    let dir = tmp("replay");
+    let path = dir.join("m.jsonl");
+    let p = path.to_str().unwrap();
+    let out = touchline(&["match", "--duration", "1", "--replay", p]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.starts_with("score: yellow "), "{stdout}");
+    for word in [
+        "vision: median",
+        "radio: sent",
+        "yellow attacker:",
+        "blue defender:",
+    ] {
+        assert!(stdout.contains(word), "{word}: {stdout}");
+    }
+    let mut src = web::ReplaySource::open(&path).expect("a replay web plays");
+    use web::FrameSource;
+    assert_eq!(src.frame_count(), Some(30));
+    let t = src.next_tick().unwrap().unwrap();
+    assert_eq!(t.info.frame, 0);
+    assert_eq!(t.info.robots.len(), 4);
+    assert!(t.info.detections.ball.is_some());
+    assert!(!dir.join("m.jsonl.tmp").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn match_refuses_bad_arguments() {
+    for (args, word) in [
+        (&["match", "--duration", "0"][..], "--duration"),
+        (&["match", "--duration=-3"][..], "--duration"),
+        (&["match", "--radio-loss", "1"][..], "--radio-loss"),
+        (&["match", "--radio-loss", "nan"][..], "--radio-loss"),
+        (&["match", "--fps", "0"][..], "fps"),
+    ] {
+        let out = touchline(args);
+        assert!(!out.status.success(), "{args:?}");
+        let e = text(&out.stderr);
+        assert!(e.contains(word), "{args:?}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    let out = touchline(&[
+        "match",
+        "--duration",
+        "1",
+        "--replay",
+        "/nonexistent/dir/r.jsonl",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("replay"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn bench_prints_every_stage() {
+    let out = touchline(&["bench", "--frames", "5", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["frames"], 5);
+    for k in ["render", "vision", "predictor", "physics", "radio"] {
+        assert!(
+            v["stages"][k]["median_us"].as_f64().unwrap() > 0.0,
+            "{k}: {v}"
+        );
+    }
+    let out = touchline(&["bench", "--frames", "0"]);
+    assert!(!out.status.success());
+}
+
+/// Simulator frames as image files -> vision -> planners -> serial link
+/// through a pseudo-terminal -> a fake stick -> the real firmware core.
+#[test]
+fn play_drives_a_robot_over_the_serial_link_from_image_files() {
+    let dir = tmp("play");
+    let frames = dir.join("frames");
+    let out = touchline(&[
+        "sim",
+        "render",
+        "--seed",
+        "3",
+        "--frames",
+        "8",
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_1);
+    let stick = FakeStick::start(
+        StickBehaviour {
+            data_mode: true,
+            ..StickBehaviour::default()
+        },
+        robot,
+    );
+    let port = stick.path.to_string_lossy().into_owned();
+    let cal = frames.join("calibration.toml");
+    let pattern = format!("{}/*.png", frames.display());
+    let out = touchline(&[
+        "play",
+        "--camera",
+        &pattern,
+        "--radio",
+        &port,
+        "--team",
+        "yellow",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--fps",
+        "20",
+    ]);
+    let stderr = text(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("frames: 8"), "{stderr}");
+    assert!(stderr.contains("attacker: "), "{stderr}");
+    // Random scenes: the pink yellow robot is in some of them, so the
+    // attacker planned and its programs reached robot 1's firmware.
+    let sent_line = stderr
+        .lines()
+        .find(|l| l.starts_with("radio: sent"))
+        .unwrap();
+    assert!(!sent_line.starts_with("radio: sent 0,"), "{stderr}");
+    assert!(log.lock().unwrap().programs >= 1, "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn play_errors_are_clear() {
+    let dir = tmp("play-err");
+    let frames = dir.join("frames");
+    let out = touchline(&[
+        "sim",
+        "render",
+        "--frames",
+        "1",
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let cal = frames.join("calibration.toml");
+    let cal = cal.to_str().unwrap();
+    let f = frames.to_str().unwrap();
+    // no such port
+    let out = touchline(&[
+        "play",
+        "--camera",
+        f,
+        "--radio",
+        "/dev/nonexistent-stick",
+        "--team",
+        "blue",
+        "--calibration",
+        cal,
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("/dev/nonexistent-stick"),
+        "{}",
+        text(&out.stderr)
+    );
+    // no such camera
+    let out = touchline(&[
+        "play",
+        "--camera",
+        "/nonexistent/cam.mp4",
+        "--radio",
+        "/dev/null",
+        "--team",
+        "blue",
+        "--calibration",
+        cal,
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("no such file"),
+        "{}",
+        text(&out.stderr)
+    );
+    // a video needs ffmpeg (missing here, or it fails to decode this non-video)
+    let video = dir.join("clip.mp4");
+    std::fs::write(&video, b"not a video").unwrap();
+    let out = touchline(&[
+        "play",
+        "--camera",
+        video.to_str().unwrap(),
+        "--radio",
+        "/dev/nonexistent-stick",
+        "--team",
+        "blue",
+        "--calibration",
+        cal,
+    ]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("ffmpeg") || e.contains("nonexistent-stick"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
