@@ -398,16 +398,18 @@ impl Renderer {
         out.clear();
         out.extend_from_slice(&self.background);
         let mut truth = FrameTruth::default();
-        for r in &scene.robots {
-            self.draw_robot(r, out);
-            truth.robots.push(self.robot_truth(r));
-        }
+        // the ball first: a robot's plate (on top of the robot) hides the
+        // part of a held ball under it
         if let Some(b) = scene.ball {
             self.draw_ball(b, out);
             truth.ball = Some(BallTruth {
                 px: self.geometry.pitch_to_px(b),
                 pitch_mm: b,
             });
+        }
+        for r in &scene.robots {
+            self.draw_robot(r, out);
+            truth.robots.push(self.robot_truth(r));
         }
         if !self.noise.is_empty() {
             let off = self.rng.random_range(0..NOISE_SLACK);
@@ -512,9 +514,10 @@ impl Renderer {
                 let mut any = false;
                 if self.params.draw_chassis {
                     // chassis (mostly under the plate), grabber arms in front
-                    let body = sd_box(u + 5.0, v, 70.0, 72.0);
+                    // (the physics' chassis: 90 mm behind to 50 mm ahead of the centre)
+                    let body = sd_box(u + 20.0, v, 70.0, 72.0);
                     let arm_v = 80.0 * arm_spread;
-                    let arm = sd_box(u - 67.0, v.abs() - arm_v, 22.0, 8.0);
+                    let arm = sd_box(u - 70.0, v.abs() - arm_v, 20.0, 8.0);
                     let a = cov(body.min(arm));
                     if a > 0.0 {
                         blend(&mut col, c.chassis, a);
