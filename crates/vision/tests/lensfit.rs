@@ -637,37 +637,3 @@ mod lensfit {
         assert!(worst < 0.5, "corners moved by up to {worst:.3} px");
     }
 }
-
-#[test]
-#[ignore]
-fn tmp_timing() {
-    let files = chessboard_files();
-    let t = std::time::Instant::now();
-    let imgs: Vec<GreyImage> = files
-        .iter()
-        .map(|p| vision::lensfit::load_grey(p).unwrap())
-        .collect();
-    let t_load = t.elapsed();
-    let t = std::time::Instant::now();
-    let views: Vec<Vec<[f64; 2]>> = imgs
-        .iter()
-        .map(|i| find_chessboard(i, PATTERN).unwrap())
-        .collect();
-    let t_det = t.elapsed();
-    let t = std::time::Instant::now();
-    let fit = calibrate(
-        &board_points(PATTERN, 1.0),
-        &views,
-        640,
-        480,
-        &FitOptions::default(),
-    )
-    .unwrap();
-    eprintln!(
-        "TIMING load {t_load:.2?} detect {t_det:.2?} ({:.1} ms/image, one thread) fit {:.2?} rms {:.4} it {}",
-        t_det.as_secs_f64() * 1000.0 / 48.0,
-        t.elapsed(),
-        fit.rms,
-        fit.iterations
-    );
-}
