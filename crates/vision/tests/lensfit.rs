@@ -185,6 +185,10 @@ fn synthetic_poses() -> Vec<Pose> {
         .collect()
 }
 
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
 /// How far apart two models put the undistorted positions of the raw
 /// pixels (every 20 px in the ranges), after the best homography from one
 /// set to the other: what changes for positions on a plane (the pitch)
@@ -439,6 +443,25 @@ mod lensfit {
         );
         // every sample frame has its board found
         assert_eq!(cal.used.len(), files.len());
+        // ... in the documented order: (i, j) right-handed on screen, and the
+        // square beyond corner (0, 0) dark (lighter squares beside it)
+        for im in &cal.images {
+            let c = im.corners.as_ref().unwrap();
+            let n = PATTERN.cols;
+            let (o, di, dj) = (c[0], sub(c[1], c[0]), sub(c[n], c[0]));
+            assert!(di[0] * dj[1] - di[1] * dj[0] > 0.0, "{}", im.path.display());
+            let grey = vision::lensfit::load_grey(&im.path).unwrap();
+            let at = |a: f64, b: f64| {
+                grey.sample(o[0] + a * di[0] + b * dj[0], o[1] + a * di[1] + b * dj[1])
+            };
+            let beyond = at(-0.5, -0.5);
+            let beside = (at(0.5, -0.5) + at(-0.5, 0.5)) / 2.0;
+            assert!(
+                beyond + 40.0 < beside,
+                "{}: {beyond} vs {beside}",
+                im.path.display()
+            );
+        }
         assert!(cal.fit.rms < 0.3, "rms {}", cal.fit.rms);
         assert!(worst_view < 0.4, "worst view rms {worst_view}");
         // A sane model, near the 2016 team's fit of (we think) the same
