@@ -233,6 +233,32 @@ test('live simulated match: frames arrive with all four robots and their decisio
   await page.close();
 });
 
+test('replay of a real match file from `touchline match --replay`: plays, shows the four robots, seeks', async () => {
+  const file = path.join(TMP, 'match-replay.jsonl');
+  await new Promise((resolve, reject) => {
+    const p = spawn(BIN, ['match', '--duration', '3', '--seed', '2', '--replay', file], { stdio: 'ignore' });
+    p.on('exit', (code) => (code === 0 ? resolve() : reject(new Error(`match exited ${code}`))));
+  });
+  const lines = fs.readFileSync(file, 'utf8').trim().split('\n').map((l) => JSON.parse(l));
+  assert.ok(lines.length >= 60, `only ${lines.length} ticks`);
+  const url = await startServer(['--replay', file, '--calibration', path.join(TMP, 'replay.toml')]);
+  const { page, problems } = await newPage();
+  await page.goto(url + '/');
+  await page.waitForFunction(() => window.touchline.ticks >= 5, null, { timeout: 15000 });
+  assert.equal(await page.evaluate(() => window.touchline.status.frames), lines.length);
+  const rows = await page.$$eval('#robots tbody tr', (trs) => trs.map((tr) => `${tr.dataset.team}/${tr.dataset.role}`));
+  assert.deepEqual(rows.sort(), ['blue/green', 'blue/pink', 'yellow/green', 'yellow/pink']);
+  await page.$eval('#seek', (el) => { el.value = '40'; el.dispatchEvent(new Event('change')); });
+  await page.waitForFunction(() => window.touchline.lastTick.frame === 40, null, { timeout: 5000 });
+  const tick = await page.evaluate(() => window.touchline.lastTick);
+  assert.deepEqual(tick.score, lines[40].score);
+  const drawn = await page.evaluate(() => window.touchline.drawn.filter((d) => d.kind === 'detection'));
+  assert.deepEqual(drawn.map((d) => [d.x, d.y]), lines[40].detections.robots.map((r) => r.px));
+  await page.screenshot({ path: path.join(ARTIFACTS, 'web-replay.png') });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
 // `min = [..]` of `[colours.NAME]` in the saved TOML (arrays may span lines).
 function tomlColour(text, name, key) {
   const start = text.indexOf(`[colours.${name}]`);

@@ -275,6 +275,9 @@ pub struct ReplaySource {
     path: PathBuf,
     ticks: Vec<TickInfo>,
     next: usize,
+    /// From a `{"type": "calibration", "calibration": {..}}` line: the
+    /// camera the replay was seen with.
+    calibration: Option<Calibration>,
 }
 
 impl ReplaySource {
@@ -289,6 +292,7 @@ impl ReplaySource {
 
     pub fn parse(text: &str, path: &Path) -> Result<Self, SourceError> {
         let mut ticks: Vec<TickInfo> = Vec::new();
+        let mut calibration = None;
         for (i, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() || line.starts_with('#') {
@@ -305,7 +309,23 @@ impl ReplaySource {
                 match map.remove("type") {
                     None => {}
                     Some(serde_json::Value::String(t)) if t == "tick" => {}
-                    Some(other) => return Err(err(format!("type {other} is not \"tick\""))),
+                    Some(serde_json::Value::String(t)) if t == "calibration" => {
+                        let c: Calibration = map
+                            .remove("calibration")
+                            .ok_or_else(|| err("calibration line without \"calibration\"".into()))
+                            .and_then(|v| {
+                                serde_json::from_value(v)
+                                    .map_err(|e| err(format!("not a calibration: {e}")))
+                            })?;
+                        c.validate().map_err(|e| err(format!("calibration: {e}")))?;
+                        calibration = Some(c);
+                        continue;
+                    }
+                    Some(other) => {
+                        return Err(err(format!(
+                            "type {other} is not \"tick\" or \"calibration\""
+                        )));
+                    }
                 }
             }
             let t: TickInfo =
@@ -331,6 +351,7 @@ impl ReplaySource {
             path: path.to_path_buf(),
             ticks,
             next: 0,
+            calibration,
         })
     }
 }
@@ -375,6 +396,10 @@ impl FrameSource for ReplaySource {
 
     fn kind(&self) -> &'static str {
         "replay"
+    }
+
+    fn calibration(&self) -> Option<Calibration> {
+        self.calibration.clone()
     }
 
     fn name(&self) -> String {
@@ -433,6 +458,19 @@ mod tests {
     }
 
     #[test]
+    fn replay_calibration_line_gives_the_camera() {
+        let mut cal = Calibration::default();
+        cal.pitch.corners_px = Some([[10.0, 10.0], [600.0, 12.0], [610.0, 470.0], [5.0, 460.0]]);
+        let line = serde_json::json!({"type": "calibration", "calibration": cal}).to_string();
+        let text = format!("{line}\n{{\"frame\":0}}\n");
+        let r = ReplaySource::parse(&text, Path::new("r.jsonl")).unwrap();
+        assert_eq!(r.calibration(), Some(cal));
+        assert_eq!(r.frame_count(), Some(1));
+        let r = ReplaySource::parse("{\"frame\":0}\n", Path::new("r.jsonl")).unwrap();
+        assert_eq!(r.calibration(), None);
+    }
+
+    #[test]
     fn replay_errors_name_the_line() {
         let e = ReplaySource::parse("{\"frame\":0}\n{oops\n", Path::new("r.jsonl"))
             .err()
@@ -449,6 +487,13 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.to_string().contains("not \"tick\""), "{e}");
+        let e = ReplaySource::parse(
+            "{\"type\":\"calibration\",\"calibration\":{\"camera\":{\"fx\":-1}}}\n{\"frame\":0}\n",
+            Path::new("r.jsonl"),
+        )
+        .err()
+        .unwrap();
+        assert!(e.to_string().contains("camera.fx"), "{e}");
         assert!(ReplaySource::parse("\n", Path::new("r.jsonl")).is_err());
     }
 

@@ -50,8 +50,18 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         Some(config) => Some(sim::camera_calibration(&config.render).map_err(anyhow::Error::msg)?),
         None => None,
     };
-    let calibration = match &sim_camera {
-        Some(cam) if !args.calibration.exists() => cam.clone(),
+    let replay = match &args.replay {
+        Some(path) => Some(web::ReplaySource::open(path)?),
+        None => None,
+    };
+    // The camera the frames were seen with (a sim match, or a replay's
+    // calibration line) seeds the page when there is no calibration file yet.
+    let camera = sim_camera.clone().or_else(|| {
+        use web::FrameSource as _;
+        replay.as_ref().and_then(|r| r.calibration())
+    });
+    let calibration = match camera {
+        Some(cam) if !args.calibration.exists() => cam,
         _ => vision::Calibration::load_or_default(&args.calibration)?,
     };
     let app = web::App::new(args.calibration.clone(), calibration);
@@ -66,8 +76,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     if let (Some(config), Some(camera)) = (match_config, sim_camera) {
         let live = runner::LiveMatch::spawn(config)?;
         app.play(Box::new(SimCamera { live, camera }));
-    } else if let Some(path) = &args.replay {
-        let replay = web::ReplaySource::open(path)?;
+    } else if let Some(replay) = replay {
         app.play(Box::new(replay));
     } else if let Some((frame, name)) = image {
         let cal = app.calibration_handle();
