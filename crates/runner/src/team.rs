@@ -30,7 +30,7 @@ fn other_role(role: Role) -> Role {
 }
 
 /// What a team is built from. Every field documents its default.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct TeamConfig {
     /// World model and predictor. Default [`WorldParams::default`] (the
     /// attacker wears pink).
@@ -41,15 +41,6 @@ pub struct TeamConfig {
     pub comms: CommsConfig,
 }
 
-impl Default for TeamConfig {
-    fn default() -> Self {
-        TeamConfig {
-            world: WorldParams::default(),
-            planner: PlannerParams::default(),
-            comms: CommsConfig::default(),
-        }
-    }
-}
 
 /// [`planner::Comms`] over a [`CommsManager`], at a fixed `now` (the time
 /// of the planner run).
