@@ -743,7 +743,7 @@ fn local_blobs(
             y_max: (y0 + by1) as u16,
         });
     }
-    blobs.sort_by(|a, b| b.area.cmp(&a.area));
+    blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
     blobs
 }
 

@@ -95,7 +95,9 @@ impl Segmenter {
     /// Classify `rgb` (width x height, 3 bytes a pixel, row-major) inside
     /// `rows[y] = (x_start, x_end)` and find the blobs of each colour with
     /// at least `min_area` pixels. `rows.len()` must equal `height` and
-    /// every `x_end <= width`; the caller (the detector) guarantees it.
+    /// every `x_end <= width` (ranges are clamped to the frame, extra rows
+    /// ignored; a buffer of the wrong size gives no runs and no blobs).
+    #[allow(clippy::too_many_arguments)]
     pub fn segment(
         &mut self,
         rgb: &[u8],
@@ -106,14 +108,18 @@ impl Segmenter {
         smoothing: Smoothing,
         min_area: u32,
     ) {
-        debug_assert_eq!(rgb.len(), width * height * 3);
-        debug_assert_eq!(rows.len(), height);
         self.runs.clear();
+        if width == 0 || height == 0 || rgb.len() != width * height * 3 {
+            for b in self.blobs.iter_mut() {
+                b.clear();
+            }
+            return;
+        }
         self.vert.resize(width * 3, 0);
         self.row_rgb.resize(width * 3, 0);
         self.row_cls.resize(width + 8, 0);
         let stride = width * 3;
-        for (y, &(xs, xe)) in rows.iter().enumerate() {
+        for (y, &(xs, xe)) in rows.iter().enumerate().take(height) {
             let (xs, xe) = (xs as usize, (xe as usize).min(width));
             if xs >= xe {
                 continue;
@@ -264,7 +270,7 @@ impl Segmenter {
                 });
             }
         }
-        out.sort_by(|a, b| b.area.cmp(&a.area));
+        out.sort_by_key(|b| std::cmp::Reverse(b.area));
     }
 }
 
@@ -376,8 +382,9 @@ mod tests {
         let (w, h) = (20, 10);
         // a U: two columns joined at the bottom, plus a diagonal chain
         let rgb = image(w, h, |x, y| {
-            let u = (y >= 2 && y <= 6 && (x == 2 || x == 6)) || (y == 6 && (2..=6).contains(&x));
-            let d = x >= 10 && x <= 14 && y == x - 10 + 2;
+            let u =
+                ((2..=6).contains(&y) && (x == 2 || x == 6)) || (y == 6 && (2..=6).contains(&x));
+            let d = (10..=14).contains(&x) && y == x - 10 + 2;
             if u || d { RED } else { GREY }
         });
         let sg = seg(&rgb, w, h, Smoothing::None);

@@ -40,7 +40,9 @@ pub struct Velocities {
 
 impl Velocities {
     pub fn robot(&self, team: Team, role: Role) -> Option<&RobotVelocity> {
-        self.robots.iter().find(|r| r.team == team && r.role == role)
+        self.robots
+            .iter()
+            .find(|r| r.team == team && r.role == role)
     }
 }
 
@@ -91,7 +93,10 @@ impl Tracker {
             if t > *pt && t - *pt <= self.max_gap {
                 let dt = (t - *pt).as_secs_f64();
                 for r in &d.robots {
-                    let Some(p) = prev.robots.iter().find(|p| p.team == r.team && p.role == r.role)
+                    let Some(p) = prev
+                        .robots
+                        .iter()
+                        .find(|p| p.team == r.team && p.role == r.role)
                     else {
                         continue;
                     };

@@ -130,10 +130,9 @@ fn plate_colour(img: &image::RgbImage, cal: &Calibration, c: [f64; 2]) -> [u8; 3
 fn paint_disc(img: &mut image::RgbImage, c: [f64; 2], r: f64, colour: [u8; 3]) {
     for y in (c[1] - r).floor() as i64..=(c[1] + r).ceil() as i64 {
         for x in (c[0] - r).floor() as i64..=(c[0] + r).ceil() as i64 {
-            if x >= 0 && y >= 0 && x < img.width() as i64 && y < img.height() as i64 {
-                if dist([x as f64, y as f64], c) <= r {
-                    img.put_pixel(x as u32, y as u32, image::Rgb(colour));
-                }
+            let inside = x >= 0 && y >= 0 && x < img.width() as i64 && y < img.height() as i64;
+            if inside && dist([x as f64, y as f64], c) <= r {
+                img.put_pixel(x as u32, y as u32, image::Rgb(colour));
             }
         }
     }
