@@ -659,4 +659,40 @@ mod lensfit {
         eprintln!("dimmed + noise + JPEG 60: corners within {worst:.3} px of the clean frame's");
         assert!(worst < 0.5, "corners moved by up to {worst:.3} px");
     }
+
+    #[test]
+    fn board_found_at_double_resolution() {
+        // a real frame scaled to 1280 x 960 (squares about 36 px)
+        let path = chessboard_files()
+            .into_iter()
+            .find(|p| p.ends_with("1000_9x6.png"))
+            .expect("1000_9x6.png");
+        let small = vision::lensfit::load_grey(&path).unwrap();
+        let reference = find_chessboard(&small, PATTERN).unwrap();
+        let (w, h) = (small.width * 2, small.height * 2);
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                // pixel centres: big (x, y) is small ((x - 0.5) / 2, (y - 0.5) / 2)
+                data.push(small.sample((x as f64 - 0.5) / 2.0, (y as f64 - 0.5) / 2.0) as f32);
+            }
+        }
+        let big = GreyImage {
+            width: w,
+            height: h,
+            data,
+        };
+        let found = find_chessboard(&big, PATTERN).expect("board at 1280 x 960");
+        let d: Vec<f64> = found
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| ((a[0] + 0.5) / 2.0 - 0.5 - b[0]).hypot((a[1] + 0.5) / 2.0 - 0.5 - b[1]))
+            .collect();
+        let worst = d.iter().copied().fold(0.0, f64::max);
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+        eprintln!(
+            "1280 x 960: corners {rms:.3} px rms, {worst:.3} px at worst (640 x 480 pixels) from the original's"
+        );
+        assert!(rms < 0.25 && worst < 0.6, "rms {rms}, worst {worst}");
+    }
 }
