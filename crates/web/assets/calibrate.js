@@ -17,6 +17,10 @@ function message(text, kind) { TL.showMessage($('message'), text, kind); }
 
 async function load() {
   try { apply(await TL.api('GET', '/api/calibration')); } catch (e) { message(e.message, 'error'); }
+  if (state.view && !state.view.frame) {
+    // No --image: calibrate on the running source's frame, if it has one.
+    try { apply(await TL.api('POST', '/api/calibration/use-live-frame')); } catch (_) { /* none yet */ }
+  }
   await loadFrame();
 }
 
