@@ -196,19 +196,25 @@ test('live simulated match: frames arrive with all four robots and their decisio
   const { page, problems } = await newPage();
   await page.goto(url + '/');
   await page.waitForFunction(() => window.touchline.images >= 3 && window.touchline.ticks >= 10, null, { timeout: 30000 });
-  const tick = await page.evaluate(() => window.touchline.lastTick);
+  // One snapshot: the tick and what was drawn for it.
+  const [tick, drawnAll] = await page.evaluate(() => [window.touchline.lastTick, window.touchline.drawn]);
   assert.equal(tick.width, 640);
   const key = (r) => `${r.team}/${r.role}`;
   assert.deepEqual(tick.robots.map(key).sort(), ['blue/green', 'blue/pink', 'yellow/green', 'yellow/pink']);
   for (const r of tick.robots) assert.ok(r.goal && r.action, `robot ${key(r)} has no goal/action`);
   const rows = await page.$$eval('#robots tbody tr', (trs) => trs.map((tr) => `${tr.dataset.team}/${tr.dataset.role}:${tr.children[3].textContent}`));
   assert.equal(rows.length, 4);
-  const drawn = await page.evaluate(() => window.touchline.drawn.filter((d) => d.kind === 'robot'));
+  const drawn = drawnAll.filter((d) => d.kind === 'robot');
   assert.deepEqual(drawn.map(key).sort(), tick.robots.map(key).sort());
-  // The world's robots are drawn where vision saw them (same camera).
+  // The world's robots are drawn with the camera vision used: the world's
+  // estimate may lead vision (latency compensation), but its pixel offset
+  // from the detection must match its offset in mm (about 5 mm a pixel).
   for (const d of tick.detections.robots) {
     const w = drawn.find((r) => key(r) === key(d));
-    assert.ok(w && Math.hypot(w.x - d.px[0], w.y - d.px[1]) < 15, `${key(d)}: world ${w && [w.x, w.y]} vs seen ${d.px}`);
+    const world = tick.robots.find((r) => key(r) === key(d));
+    const mm = Math.hypot(world.pitch_mm[0] - d.pitch_mm[0], world.pitch_mm[1] - d.pitch_mm[1]);
+    const px = Math.hypot(w.x - d.px[0], w.y - d.px[1]);
+    assert.ok(px < mm / 3.5 + 4, `${key(d)}: drawn ${px.toFixed(1)} px from where vision saw it, but only ${mm.toFixed(0)} mm away`);
   }
   assert.match(await page.textContent('#stats'), /vision/);
   await page.screenshot({ path: path.join(ARTIFACTS, 'web-match.png') });
@@ -253,7 +259,9 @@ test('replay of a real match file from `touchline match --replay`: plays, shows 
   const tick = await page.evaluate(() => window.touchline.lastTick);
   assert.deepEqual(tick.score, lines[40].score);
   const drawn = await page.evaluate(() => window.touchline.drawn.filter((d) => d.kind === 'detection'));
-  assert.deepEqual(drawn.map((d) => [d.x, d.y]), lines[40].detections.robots.map((r) => r.px));
+  const want = lines[40].detections.robots.map((r) => r.px);
+  assert.equal(drawn.length, want.length);
+  drawn.forEach((d, i) => assert.ok(Math.hypot(d.x - want[i][0], d.y - want[i][1]) < 1e-6, `${[d.x, d.y]} vs ${want[i]}`));
   await page.screenshot({ path: path.join(ARTIFACTS, 'web-replay.png') });
   assert.deepEqual(problems, []);
   await page.close();
