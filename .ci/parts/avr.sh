@@ -70,6 +70,15 @@ flash=$((text + data))
 echo "avr: flash $flash bytes (limit 32256), static SRAM $((data + bss)) bytes of 2048"
 [ "$flash" -le 32256 ] || fail "flash $flash bytes does not fit beside the bootloader"
 
+# compiler_builtins' signed overflow-checking multiplies (__mulosi4 and
+# friends, emitted for i32/i64 checked_mul / saturating_mul / overflowing_mul
+# and for `*` with overflow checks on) store the overflow flag as 4 bytes where
+# the AVR caller passes a 2-byte C int: the stray bytes overwrite the caller's
+# stack (in 10b40dd, the saved frame pointer, and the CPU crashed at the first
+# drive poll). Refuse an ELF that links any of them.
+bad=$(avr-nm "$elf" | awk '$3 ~ /^__mulo[sdt]i4$/ {print $3}' | tr '\n' ' ')
+[ -z "$bad" ] || fail "the ELF links $bad (broken on AVR: writes past its 16-bit overflow flag); avoid signed checked/saturating multiplies in the core"
+
 # 5. Build and run the simavr harness.
 mkdir -p "$crate/harness/build"
 cc -O2 -Wall -Wextra -I/usr/include/simavr "$crate/harness/harness.c" \

@@ -302,7 +302,8 @@ static void run_until(avr_cycle_count_t end)
             min_sp = sp;
         if (st == cpu_Done || st == cpu_Crashed) {
             crashed = 1;
-            printf("simavr: cpu stopped (state %d) at cycle %llu\n", st, (unsigned long long)avr->cycle);
+            printf("simavr: cpu stopped (state %d) at cycle %llu, pc 0x%04x (previous step at 0x%04x), SP 0x%04x\n", st,
+                   (unsigned long long)avr->cycle, (unsigned)avr->pc, (unsigned)pc0, sp);
             return;
         }
     }

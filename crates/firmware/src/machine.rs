@@ -377,7 +377,14 @@ impl Firmware {
         } else {
             (dl.saturating_sub(dr) / 2, dl.saturating_add(dr))
         };
-        let remaining = a.target_ticks.saturating_sub(progress.saturating_mul(dir));
+        // Not `progress.saturating_mul(dir)`: a checked or saturating i32
+        // multiply becomes a call to `__mulosi4`, and on the AVR
+        // compiler_builtins' one stores a 4-byte overflow flag where the
+        // caller passes a 2-byte C `int`: it overwrote the saved frame pointer
+        // and crashed the firmware at the first drive poll (found by the
+        // simavr harness; `.ci/parts/avr.sh` now refuses an ELF that links it).
+        let progress = if a.dir < 0 { progress.saturating_neg() } else { progress };
+        let remaining = a.target_ticks.saturating_sub(progress);
         if remaining <= 0 {
             return Some(Outcome::Done);
         }
