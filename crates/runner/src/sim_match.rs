@@ -561,6 +561,7 @@ impl Match {
                 detection_rate: d.rate(),
                 robot_detection_rate: d.robot_rate(),
                 ball_detection_rate: d.ball_rate(),
+                clear_ball_detection_rate: d.clear_ball_rate(),
                 false_robots: d.false_robots,
                 false_balls: d.false_balls,
                 mean_robot_error_mm: d.mean_robot_error(),

@@ -50,7 +50,15 @@ pub struct DetectionCounts {
     pub false_balls: u64,
     /// Sum of the found robots' position errors, mm.
     pub robot_error_sum_mm: f64,
+    /// Visible balls farther than [`CLEAR_OF_ROBOTS_MM`] from every robot
+    /// centre (vision ignores red near a plate: pink markers look red).
+    pub balls_clear: u64,
+    /// ... of those, found.
+    pub balls_clear_found: u64,
 }
+
+/// See [`DetectionCounts::balls_clear`].
+pub const CLEAR_OF_ROBOTS_MM: f64 = 150.0;
 
 impl DetectionCounts {
     /// Compare one frame. A ball held in grabbers is not expected to be seen.
@@ -82,12 +90,18 @@ impl DetectionCounts {
         let visible = truth.ball.as_ref().filter(|_| !ball_held);
         if let Some(b) = visible {
             self.balls_truth += 1;
-            if det
+            let found = det
                 .ball
                 .as_ref()
-                .is_some_and(|d| dist(d.pitch_mm, b.pitch_mm) <= MATCH_RADIUS_MM)
-            {
-                self.balls_found += 1;
+                .is_some_and(|d| dist(d.pitch_mm, b.pitch_mm) <= MATCH_RADIUS_MM);
+            let clear = truth
+                .robots
+                .iter()
+                .all(|r| dist(r.pitch_mm, b.pitch_mm) > CLEAR_OF_ROBOTS_MM);
+            self.balls_found += found as u64;
+            if clear {
+                self.balls_clear += 1;
+                self.balls_clear_found += found as u64;
             }
         }
         if let Some(d) = &det.ball {
@@ -113,6 +127,10 @@ impl DetectionCounts {
     }
     pub fn ball_rate(&self) -> f64 {
         ratio(self.balls_found, self.balls_truth)
+    }
+    /// Ball detection rate away from robots.
+    pub fn clear_ball_rate(&self) -> f64 {
+        ratio(self.balls_clear_found, self.balls_clear)
     }
     pub fn mean_robot_error(&self) -> f64 {
         if self.robots_found == 0 {
@@ -152,6 +170,9 @@ pub struct VisionSummary {
     pub detection_rate: f64,
     pub robot_detection_rate: f64,
     pub ball_detection_rate: f64,
+    /// Ball detection rate when the ball is more than 150 mm from every
+    /// robot's centre.
+    pub clear_ball_detection_rate: f64,
     pub false_robots: u64,
     pub false_balls: u64,
     /// Mean distance of found robots from the truth, mm.
@@ -315,11 +336,12 @@ impl MatchSummary {
         let v = &self.vision;
         let _ = writeln!(
             s,
-            "vision: median {:.0} us/frame; detection rate {:.1}% (robots {:.1}%, ball {:.1}%), false robots {}, false balls {}, mean robot error {:.1} mm",
+            "vision: median {:.0} us/frame; detection rate {:.1}% (robots {:.1}%, ball {:.1}%, ball away from robots {:.1}%), false robots {}, false balls {}, mean robot error {:.1} mm",
             v.median_us,
             100.0 * v.detection_rate,
             100.0 * v.robot_detection_rate,
             100.0 * v.ball_detection_rate,
+            100.0 * v.clear_ball_detection_rate,
             v.false_robots,
             v.false_balls,
             v.mean_robot_error_mm
