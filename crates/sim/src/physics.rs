@@ -36,6 +36,12 @@ pub struct PhysicsParams {
     /// rapier solver iterations per step. Default `1` (enough for a few
     /// bodies without stacks; more is stiffer and slower).
     pub solver_iterations: usize,
+    /// rapier's continuous collision detection. Default `false`: at 100 Hz
+    /// the ball moves at most 30 mm a step and the walls are 100 mm thick,
+    /// while rapier would sweep every robot (thin grabber arms make them
+    /// "fast" bodies) at a third of the step's cost. `true` is safer for
+    /// much faster balls.
+    pub ccd: bool,
     /// Ball radius, mm. Default `24.5` (49 mm ball).
     pub ball_radius_mm: f32,
     /// Ball mass, kg. Default `0.046`.
@@ -67,6 +73,7 @@ impl Default for PhysicsParams {
             dt: 0.01,
             control_substeps: 5,
             solver_iterations: 1,
+            ccd: false,
             ball_radius_mm: 24.5,
             ball_mass_kg: 0.046,
             ball_rolling_decel: 0.35,
@@ -297,6 +304,27 @@ struct RobotBody {
     pending_kick: Option<f32>,
 }
 
+/// Collision groups: grabbers touch the ball and the walls, not robots.
+mod groups {
+    use rapier2d::prelude::{Group, InteractionGroups, InteractionTestMode};
+    const BALL: Group = Group::GROUP_1;
+    const WALL: Group = Group::GROUP_2;
+    const CHASSIS: Group = Group::GROUP_3;
+    const GRABBER: Group = Group::GROUP_4;
+    pub fn ball() -> InteractionGroups {
+        InteractionGroups::new(BALL, Group::ALL, InteractionTestMode::And)
+    }
+    pub fn wall() -> InteractionGroups {
+        InteractionGroups::new(WALL, Group::ALL, InteractionTestMode::And)
+    }
+    pub fn chassis() -> InteractionGroups {
+        InteractionGroups::new(CHASSIS, Group::ALL, InteractionTestMode::And)
+    }
+    pub fn grabber() -> InteractionGroups {
+        InteractionGroups::new(GRABBER, BALL.union(WALL), InteractionTestMode::And)
+    }
+}
+
 /// Where the ball sits when held, robot frame, metres.
 fn mouth_hold_point(p: &RobotParams, ball_r: f32) -> Vector {
     Vector::new(front_face(p) + ball_r + 0.002, 0.0)
@@ -327,6 +355,9 @@ impl Physics {
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = params.dt;
         world.integration_parameters.num_solver_iterations = params.solver_iterations;
+        if !params.ccd {
+            world.integration_parameters.max_ccd_substeps = 0;
+        }
         add_walls(&mut world, &params);
         let r = params.ball_radius_mm * MM;
         let ball_body = RigidBodyBuilder::dynamic()
@@ -335,9 +366,10 @@ impl Physics {
                 pitch::CENTRE_MM[1] as f32 * MM,
             ))
             .lock_rotations()
-            .ccd_enabled(false)
+            .ccd_enabled(params.ccd)
             .build();
         let ball_collider = ColliderBuilder::ball(r)
+            .collision_groups(groups::ball())
             .mass(params.ball_mass_kg)
             .restitution(params.ball_restitution)
             .friction(0.0)
@@ -385,30 +417,40 @@ impl Physics {
             .build();
         let chassis_half_len = (half + front_face(p)) / 2.0;
         let chassis_centre = front_face(p) - chassis_half_len;
-        // chassis plus the grabber arms either side of the mouth, one compound
-        let arm_half_len = (half - front_face(p)) / 2.0;
-        let mut parts = vec![(
-            Pose::translation(chassis_centre, 0.0),
-            SharedShape::cuboid(chassis_half_len, half),
-        )];
-        for side in [-1.0f32, 1.0] {
-            parts.push((
-                Pose::translation(front_face(p) + arm_half_len, side * (half - 0.01)),
-                SharedShape::cuboid(arm_half_len, 0.01),
-            ));
-        }
-        let chassis = ColliderBuilder::compound(parts)
+        let chassis = ColliderBuilder::cuboid(chassis_half_len, half)
+            .translation(Vector::new(chassis_centre, 0.0))
             .density(0.0)
             .restitution(self.params.robot_restitution)
             .friction(self.params.friction)
+            .collision_groups(groups::chassis())
             .build();
         let (body, _) = self.world.insert(body, chassis);
+        // the grabber arms either side of the mouth touch the ball and the
+        // walls, not other robots (robot-robot contacts are chassis only)
+        let arm_half_len = (half - front_face(p)) / 2.0;
+        let arms: Vec<(Pose, SharedShape)> = [-1.0f32, 1.0]
+            .iter()
+            .map(|side| {
+                (
+                    Pose::translation(front_face(p) + arm_half_len, side * (half - 0.01)),
+                    SharedShape::cuboid(arm_half_len, 0.01),
+                )
+            })
+            .collect();
+        let arms = ColliderBuilder::compound(arms)
+            .density(0.0)
+            .restitution(self.params.robot_restitution)
+            .friction(self.params.friction)
+            .collision_groups(groups::grabber())
+            .build();
+        self.world.insert_collider(arms, Some(body));
         // closed grabbers form a bar across the mouth
         let bar = ColliderBuilder::cuboid(0.006, half - 0.02)
             .translation(Vector::new(half - 0.006, 0.0))
             .density(0.0)
             .restitution(self.params.robot_restitution)
             .friction(self.params.friction)
+            .collision_groups(groups::grabber())
             .enabled(true)
             .build();
         let bar = self.world.insert_collider(bar, Some(body));
@@ -702,6 +744,7 @@ fn add_walls(world: &mut PhysicsWorld, params: &PhysicsParams) {
     }
     world.insert_collider(
         ColliderBuilder::compound(parts)
+            .collision_groups(groups::wall())
             .restitution(params.wall_restitution)
             .friction(params.friction)
             .build(),
