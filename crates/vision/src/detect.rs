@@ -39,6 +39,9 @@ pub struct DetectorParams {
     pub ball_min_side_px: f64,
     /// Robots below this confidence are not reported. Default 0.15.
     pub min_confidence: f64,
+    /// Re-segment a plate's window with stricter thresholds when its marker
+    /// dots merged into one blob (blur, a line under the plate). Default on.
+    pub resegment: bool,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
     /// Frame area classified beyond the pitch outline, mm (so that dots of
@@ -58,6 +61,7 @@ impl Default for DetectorParams {
             ball_area: (30.0, 500.0),
             ball_min_side_px: 5.0,
             min_confidence: 0.15,
+            resegment: true,
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
         }
@@ -342,11 +346,12 @@ impl Detector {
                     self.cal.plate.heading_offset_deg,
                 );
                 let mut best = base;
-                if best.as_ref().is_none_or(|b| b.confidence < 0.5) {
+                if p.resegment && best.as_ref().is_none_or(|b| b.confidence < 0.5) {
                     // marker dots merged into one large blob (blur, a white
                     // line under the plate, the plate itself): split them
                     // with stricter thresholds inside the window
                     let win = window_rect(cc, half + 2.0, w, h);
+                    let mut win_hsv: Option<Vec<[u16; 3]>> = None;
                     for (colour, list) in [(ColourName::Pink, &pinks), (ColourName::Green, &greens)]
                     {
                         let big = col(colour).iter().any(|b| {
@@ -361,11 +366,15 @@ impl Detector {
                             continue;
                         }
                         let range = self.cal.colour(colour);
+                        if win_hsv.is_none() {
+                            win_hsv = Some(window_hsv(&frame, win));
+                        }
+                        let hsv = win_hsv.as_deref().unwrap_or(&[]);
                         for k in 1..=4u16 {
                             let mut r = range;
                             r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
                             r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
-                            let local: Vec<Blob> = local_blobs(&frame, win, r, colour)
+                            let local: Vec<Blob> = local_blobs(hsv, win, r, colour)
                                 .into_iter()
                                 .filter(|b| sized(b, p.marker_area))
                                 .chain(list.iter().copied().filter(|b| !intersects(b, win)))
@@ -386,8 +395,12 @@ impl Detector {
                             ) {
                                 // less certain than dots found directly
                                 cand.confidence *= 0.85;
+                                let good = cand.confidence >= 0.6;
                                 if best.as_ref().is_none_or(|b| cand.confidence > b.confidence) {
                                     best = Some(cand);
+                                }
+                                if good {
+                                    break;
                                 }
                             }
                         }
@@ -673,33 +686,48 @@ fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool 
         && (b.y_min as usize) <= y1
 }
 
-/// Blobs of one colour range inside a small rectangle, classified directly
-/// (HSV of the 3 x 3 binomial-smoothed pixel, no lookup table) and joined
-/// 8-connected by flood fill. For re-segmenting a plate's window.
-fn local_blobs(
+/// HSV of the 3 x 3 binomial-smoothed pixels of a small rectangle, row by
+/// row (computed directly, no lookup table), for re-segmenting a plate's
+/// window at several thresholds.
+fn window_hsv(
     frame: &RgbFrame<'_>,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
-    range: HsvRange,
-    colour: ColourName,
-) -> Vec<Blob> {
+) -> Vec<[u16; 3]> {
     let (w, h) = (frame.width(), frame.height());
-    let (rw, rh) = (x1 + 1 - x0, y1 + 1 - y0);
     let data = frame.data();
     let px = |x: usize, y: usize, ch: usize| data[(y * w + x) * 3 + ch] as u32;
-    let mut mask = vec![false; rw * rh];
+    let mut out = Vec::with_capacity((x1 + 1 - x0) * (y1 + 1 - y0));
     for y in y0..=y1 {
         let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
         for x in x0..=x1 {
             let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
             let mut rgb = [0u8; 3];
-            for (ch, out) in rgb.iter_mut().enumerate() {
+            for (ch, o) in rgb.iter_mut().enumerate() {
                 let row = |yy: usize| px(xa, yy, ch) + 2 * px(x, yy, ch) + px(xb, yy, ch);
-                *out = ((row(ya) + 2 * row(y) + row(yb) + 8) >> 4) as u8;
+                *o = ((row(ya) + 2 * row(y) + row(yb) + 8) >> 4) as u8;
             }
-            let [hh, ss, vv] = rgb_to_hsv(rgb[0], rgb[1], rgb[2]);
-            mask[(y - y0) * rw + (x - x0)] = range.contains(hh, ss, vv);
+            out.push(rgb_to_hsv(rgb[0], rgb[1], rgb[2]));
         }
     }
+    out
+}
+
+/// Blobs of one colour range in a rectangle whose HSV is `hsv` (from
+/// [`window_hsv`]), joined 8-connected by flood fill.
+fn local_blobs(
+    hsv: &[[u16; 3]],
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    range: HsvRange,
+    colour: ColourName,
+) -> Vec<Blob> {
+    let (rw, rh) = (x1 + 1 - x0, y1 + 1 - y0);
+    if hsv.len() != rw * rh {
+        return Vec::new();
+    }
+    let mut mask: Vec<bool> = hsv
+        .iter()
+        .map(|&[h, s, v]| range.contains(h, s, v))
+        .collect();
     let mut blobs = Vec::new();
     let mut stack = Vec::new();
     for start in 0..mask.len() {
