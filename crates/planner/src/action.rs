@@ -199,7 +199,8 @@ pub fn spin_minutes(ctx: &Ctx<'_>, heading: f64) -> i16 {
 /// Program and delay turning to `heading`.
 pub fn turn_to_heading(ctx: &Ctx<'_>, heading: f64) -> (Program, Duration) {
     let minutes = spin_minutes(ctx, heading);
-    let secs = f64::from(minutes).abs() / 60.0 / ctx.params.spin_rate_deg_s.max(1.0);
+    let secs = f64::from(minutes).abs() / 60.0 / ctx.params.spin_rate_deg_s.max(1.0)
+        + ctx.params.turn_settle.as_secs_f64();
     (
         single(Instruction::Spin(minutes)),
         ctx.params

@@ -21,6 +21,9 @@ pub struct PlannerParams {
     /// Expected turning rate, for turn delays, degrees per second.
     /// Default 180.
     pub spin_rate_deg_s: f64,
+    /// Added to a turn's expected time before re-planning: the robot ramps
+    /// up and down. Default 150 ms.
+    pub turn_settle: Duration,
     /// Expected driving speed, for move delays, mm/s. Default 600.
     pub drive_speed_mm_s: f64,
     /// While driving, re-plan at least this often. Default 300 ms.
@@ -60,6 +63,7 @@ impl Default for PlannerParams {
             default_delay: Duration::from_millis(100),
             max_delay: Duration::from_secs(1),
             spin_rate_deg_s: 180.0,
+            turn_settle: Duration::from_millis(150),
             drive_speed_mm_s: 600.0,
             max_move_delay: Duration::from_millis(300),
             max_move_mm: 1000.0,

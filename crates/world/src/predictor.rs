@@ -40,8 +40,9 @@ pub struct PredictorParams {
     pub robot_position_sigma: f64,
     /// Standard deviation of a ball position measurement, mm. Default 6.
     pub ball_position_sigma: f64,
-    /// Standard deviation of a heading measurement, radians. Default 0.09
-    /// (about 5 degrees).
+    /// Standard deviation of a heading measurement, radians. Default 0.03
+    /// (about 2 degrees; with 0.09 the turn-rate estimate lagged so much
+    /// that extrapolated headings overshot after every turn).
     pub heading_sigma: f64,
     /// Robot acceleration noise spectral density, mm^2/s^3. Default 1.0e5
     /// (chosen on the synthetic circle track of the tests: lower lags
@@ -51,7 +52,8 @@ pub struct PredictorParams {
     /// (a rolling ball barely accelerates, but kicks and bounces are
     /// sudden; not tuned on real data).
     pub ball_accel_noise: f64,
-    /// Heading acceleration noise spectral density, rad^2/s^3. Default 20.
+    /// Heading acceleration noise spectral density, rad^2/s^3. Default 200
+    /// (robots start and stop turning within a frame or two).
     pub heading_accel_noise: f64,
 }
 
@@ -66,10 +68,10 @@ impl Default for PredictorParams {
             reacquire_distance: 150.0,
             robot_position_sigma: 5.0,
             ball_position_sigma: 6.0,
-            heading_sigma: 0.09,
+            heading_sigma: 0.03,
             robot_accel_noise: 1.0e5,
             ball_accel_noise: 1.0e6,
-            heading_accel_noise: 20.0,
+            heading_accel_noise: 200.0,
         }
     }
 }
