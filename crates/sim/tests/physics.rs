@@ -236,16 +236,20 @@ fn a_ball_bounces_off_a_robot() {
 
 #[test]
 fn bad_physics_parameters_are_named() {
-    let mut bad = PhysicsParams::default();
-    bad.ball_radius_mm = -1.0;
+    let bad = PhysicsParams {
+        ball_radius_mm: -1.0,
+        ..PhysicsParams::default()
+    };
     assert!(
         Physics::new(bad, 0)
             .err()
             .unwrap()
             .contains("ball_radius_mm")
     );
-    let mut bad = PhysicsParams::default();
-    bad.control_substeps = 0;
+    let bad = PhysicsParams {
+        control_substeps: 0,
+        ..PhysicsParams::default()
+    };
     assert!(
         Physics::new(bad, 0)
             .err()
