@@ -16,7 +16,7 @@ use comms::ChannelLink;
 use sim::pitch::Side as SimSide;
 use sim::{FrameTruth, RenderParams, RulesParams, SimEvent, SimParams, Simulation};
 use vision::{Detections, Detector, Geometry, Team};
-use world::{Player, Side};
+use world::{Player, Possession, Side};
 
 use crate::RunnerError;
 use crate::stats::{
@@ -171,6 +171,11 @@ struct Totals {
     /// Frames the ball was held by [yellow, blue], and free.
     held: [u64; 2],
     free: u64,
+    /// Frames both world models' possession (which team, or free) agreed
+    /// with the truth; summed over the two teams.
+    belief_agrees: u64,
+    /// ... believed held (by either team) while it was free in truth.
+    belief_held_truth_free: u64,
     goals: Vec<GoalRecord>,
     ball_replaced: u64,
     vision_errors: u64,
@@ -490,6 +495,19 @@ impl Match {
             Some(t) => self.totals.held[team_index(t)] += 1,
             None => self.totals.free += 1,
         }
+        for t in &self.teams {
+            let ours = t.team();
+            let believed = match t.world().possession() {
+                Possession::Free => None,
+                Possession::OurAttacker | Possession::OurDefender => Some(ours),
+                Possession::TheirAttacker | Possession::TheirDefender => Some(ours.other()),
+            };
+            if believed == holder {
+                self.totals.belief_agrees += 1;
+            } else if holder.is_none() {
+                self.totals.belief_held_truth_free += 1;
+            }
+        }
         stages
     }
 
@@ -508,6 +526,8 @@ impl Match {
                 yellow: self.totals.held[0] as f64 / n,
                 blue: self.totals.held[1] as f64 / n,
                 free: self.totals.free as f64 / n,
+                belief_agrees: self.totals.belief_agrees as f64 / (2.0 * n),
+                belief_held_truth_free: self.totals.belief_held_truth_free as f64 / (2.0 * n),
             }
         };
         let mut radio = RadioSummary::default();

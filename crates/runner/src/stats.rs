@@ -227,6 +227,12 @@ pub struct PossessionSummary {
     pub yellow: f64,
     pub blue: f64,
     pub free: f64,
+    /// Share of frames a team's world model had possession (which team
+    /// holds the ball, or free) right, averaged over the two teams.
+    pub belief_agrees: f64,
+    /// Share of frames a world model believed the ball held while it was
+    /// free (a ball vision cannot see next to a robot is taken as held).
+    pub belief_held_truth_free: f64,
 }
 
 /// How often each goal and action ran, for one planner.
@@ -325,10 +331,12 @@ impl MatchSummary {
         }
         let _ = writeln!(
             s,
-            "possession (ball in grabbers): yellow {:.0}%, blue {:.0}%, free {:.0}%; kicks: yellow {}, blue {}; ball re-placed {} times",
+            "possession (ball in grabbers): yellow {:.0}%, blue {:.0}%, free {:.0}% (world models right {:.0}%, believed held when free {:.0}%); kicks: yellow {}, blue {}; ball re-placed {} times",
             100.0 * self.possession.yellow,
             100.0 * self.possession.blue,
             100.0 * self.possession.free,
+            100.0 * self.possession.belief_agrees,
+            100.0 * self.possession.belief_held_truth_free,
             self.kicks.yellow,
             self.kicks.blue,
             self.ball_replaced

@@ -41,7 +41,6 @@ pub struct TeamConfig {
     pub comms: CommsConfig,
 }
 
-
 /// [`planner::Comms`] over a [`CommsManager`], at a fixed `now` (the time
 /// of the planner run).
 pub struct CommsAdapter<'a, L: Link> {
