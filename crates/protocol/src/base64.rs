@@ -68,19 +68,13 @@ pub fn encode(input: &[u8], out: &mut [u8]) -> Result<usize> {
 /// Decode the base64 text `input` into `out`; returns the number of bytes
 /// written. `InvalidBase64 { index }` counts from the start of `input`.
 pub fn decode(input: &[u8], out: &mut [u8]) -> Result<usize> {
-    if input.len() % 4 == 1 {
-        return Err(Error::InvalidBase64Length);
-    }
     let n = decoded_len(input.len());
     let out = out.get_mut(..n).ok_or(Error::BufferTooSmall)?;
     let mut acc: u16 = 0;
     let mut bits = 0u8;
     let mut o = 0;
-    for (i, &c) in input.iter().enumerate() {
-        let v = value_of(c).ok_or(Error::InvalidBase64 {
-            index: i.min(255) as u8,
-            byte: c,
-        })?;
+    for (index, &c) in input.iter().enumerate() {
+        let v = value_of(c).ok_or(Error::InvalidBase64 { index, byte: c })?;
         acc = (acc << 6) | u16::from(v);
         bits += 6;
         if bits >= 8 {
@@ -89,6 +83,12 @@ pub fn decode(input: &[u8], out: &mut [u8]) -> Result<usize> {
             o += 1;
             acc &= (1 << bits) - 1;
         }
+    }
+    // The length after the alphabet: a stray character is what the caller
+    // needs named, not the length it leads to. (4k + 1 characters fill only
+    // the 3k bytes of `out` checked above.)
+    if input.len() % 4 == 1 {
+        return Err(Error::InvalidBase64Length);
     }
     Ok(o)
 }
@@ -145,6 +145,24 @@ mod tests {
             })
         );
         assert_eq!(decode(b"Zm9vY", &mut out), Err(Error::InvalidBase64Length));
+        // A bad character is named even when the length is bad too.
+        assert_eq!(
+            decode(b"A4\rQD", &mut out),
+            Err(Error::InvalidBase64 {
+                index: 2,
+                byte: b'\r'
+            })
+        );
+        // Indices are not capped.
+        let mut long = [b'A'; 400];
+        long[300] = b'*';
+        assert_eq!(
+            decode(&long, &mut [0u8; 300]),
+            Err(Error::InvalidBase64 {
+                index: 300,
+                byte: b'*'
+            })
+        );
         assert_eq!(encode(b"foo", &mut out[..3]), Err(Error::BufferTooSmall));
     }
 }

@@ -9,10 +9,7 @@ use crate::{Error, Result};
 pub fn checksum(text: &[u8]) -> Result<[u8; 2]> {
     let mut sums = [0u8; 2];
     for (i, &c) in text.iter().enumerate() {
-        let v = base64::value_of(c).ok_or(Error::InvalidBase64 {
-            index: i.min(255) as u8,
-            byte: c,
-        })?;
+        let v = base64::value_of(c).ok_or(Error::InvalidBase64 { index: i, byte: c })?;
         sums[i % 2] ^= v;
     }
     Ok([base64::char_of(sums[0]), base64::char_of(sums[1])])

@@ -15,7 +15,7 @@ pub enum Error {
     UnknownDevice(u8),
     /// A character that is not in the standard base64 alphabet, at this index
     /// of the frame.
-    InvalidBase64 { index: u8, byte: u8 },
+    InvalidBase64 { index: usize, byte: u8 },
     /// A data field of `4k + 1` characters: no encoder produces it (one
     /// character holds only 6 bits, less than a byte).
     InvalidBase64Length,

@@ -70,10 +70,7 @@ impl<T: AsRef<[u8]>> Packet<T> {
             }
             for (i, &c) in b.iter().enumerate().skip(2) {
                 if base64::value_of(c).is_none() {
-                    return Err(Error::InvalidBase64 {
-                        index: i as u8,
-                        byte: c,
-                    });
+                    return Err(Error::InvalidBase64 { index: i, byte: c });
                 }
             }
             return Ok(());
@@ -81,11 +78,9 @@ impl<T: AsRef<[u8]>> Packet<T> {
         DeviceId::new(b[1])?;
         let covered = &b[..b.len() - CHECKSUM_LEN];
         let data = &covered[HEADER_LEN..];
-        if data.len() % 4 == 1 {
-            return Err(Error::InvalidBase64Length);
-        }
-        // `checksum` also rejects non-base64 characters, with their index in
-        // the frame.
+        // The alphabet first (a stray character is the more useful error than
+        // the length it causes): `checksum` rejects non-base64 characters
+        // with their index in the frame, then the two checksum characters.
         let expected = checksum(covered)?;
         let found = self.checksum();
         if let Some((i, &c)) = found
@@ -94,9 +89,12 @@ impl<T: AsRef<[u8]>> Packet<T> {
             .find(|(_, c)| base64::value_of(**c).is_none())
         {
             return Err(Error::InvalidBase64 {
-                index: (covered.len() + i).min(255) as u8,
+                index: covered.len() + i,
                 byte: c,
             });
+        }
+        if data.len() % 4 == 1 {
+            return Err(Error::InvalidBase64Length);
         }
         if expected != found {
             return Err(Error::BadChecksum { expected, found });
@@ -414,13 +412,157 @@ mod tests {
     }
 
     #[test]
-    fn unchecked_accessors_never_panic() {
-        for b in [&b""[..], b"2", b"$", b"2$", b"\xff\xff\xff"] {
+    fn unchecked_accessors_read_what_is_there() {
+        // (bytes, kind, target byte, target, source, data, checksum, decoded)
+        type Case = (
+            &'static [u8],
+            Kind,
+            u8,
+            Option<DeviceId>,
+            Option<DeviceId>,
+            &'static [u8],
+            [u8; 2],
+            Result<&'static [u8]>,
+        );
+        let cases: [Case; 7] = [
+            // Missing bytes read as 0; nothing to decode.
+            (b"", Kind::Data, 0, None, None, b"", [0, 0], Ok(b"")),
+            (
+                b"2",
+                Kind::Data,
+                b'2',
+                Some(DeviceId::ROBOT_2),
+                None,
+                b"",
+                [0, b'2'],
+                Ok(b""),
+            ),
+            (b"$", Kind::Data, b'$', None, None, b"", [0, b'$'], Ok(b"")),
+            // An ack has no source and no data, whatever its length.
+            (
+                b"2$",
+                Kind::Ack,
+                b'2',
+                Some(DeviceId::ROBOT_2),
+                None,
+                b"",
+                *b"2$",
+                Ok(b""),
+            ),
+            (
+                b"c$mnxyz",
+                Kind::Ack,
+                b'c',
+                Some(DeviceId::COMPUTER),
+                None,
+                b"",
+                *b"yz",
+                Ok(b""),
+            ),
+            // Data between the header and the last two bytes, decoded as is.
+            (
+                b"\xff\xff\xff",
+                Kind::Data,
+                0xff,
+                None,
+                None,
+                b"",
+                [0xff, 0xff],
+                Ok(b""),
+            ),
+            (
+                b"2cZm9v!!",
+                Kind::Data,
+                b'2',
+                Some(DeviceId::ROBOT_2),
+                Some(DeviceId::COMPUTER),
+                b"Zm9v",
+                *b"!!",
+                Ok(b"foo"),
+            ),
+        ];
+        for (b, kind, target_byte, target, source, data, sum, decoded) in cases {
             let p = Packet::new_unchecked(b);
-            let _ = (p.kind(), p.target(), p.source(), p.data(), p.checksum());
+            assert_eq!(p.kind(), kind, "{b:?}");
+            assert_eq!(p.target_byte(), target_byte, "{b:?}");
+            assert_eq!(p.target(), target, "{b:?}");
+            assert_eq!(p.source(), source, "{b:?}");
+            assert_eq!(p.data(), data, "{b:?}");
+            assert_eq!(p.checksum(), sum, "{b:?}");
+            assert_eq!(p.payload_len(), base64::decoded_len(data.len()), "{b:?}");
             let mut out = [0u8; 4];
-            let _ = p.decode_payload(&mut out);
+            assert_eq!(p.decode_payload(&mut out), decoded, "{b:?}");
+            assert!(p.check().is_err(), "{b:?} is not a valid frame");
         }
+        // Invalid data is reported by decoding, with its index in the data.
+        let p = Packet::new_unchecked(&b"2cZ\rm9AA"[..]);
+        let mut out = [0u8; 4];
+        assert_eq!(
+            p.decode_payload(&mut out),
+            Err(Error::InvalidBase64 {
+                index: 1,
+                byte: b'\r'
+            })
+        );
+    }
+
+    #[test]
+    fn error_index_is_not_capped_at_255() {
+        // "2c" + 300 x 'A' + "=AAA" + "AA": the '=' is at index 302.
+        let mut frame = b"2c".to_vec();
+        frame.extend([b'A'; 300]);
+        frame.extend(b"=AAAAA");
+        assert_eq!(
+            Packet::new_checked(&frame[..]),
+            Err(Error::InvalidBase64 {
+                index: 302,
+                byte: b'='
+            })
+        );
+        assert_eq!(
+            crate::checksum(&frame[..frame.len() - 2]),
+            Err(Error::InvalidBase64 {
+                index: 302,
+                byte: b'='
+            })
+        );
+        // A bad checksum character after a long frame: its real index too.
+        let mut frame = b"2c".to_vec();
+        frame.extend([b'A'; 300]);
+        frame.extend(b"A=");
+        assert_eq!(
+            Packet::new_checked(&frame[..]),
+            Err(Error::InvalidBase64 {
+                index: 303,
+                byte: b'='
+            })
+        );
+    }
+
+    #[test]
+    fn alphabet_is_checked_before_length() {
+        // "A4\rQD" is 5 data characters (4k + 1) with a CR in it: the CR is
+        // the error to name, at its index in the frame.
+        assert_eq!(
+            Packet::new_checked(&b"2cA4\rQDmn"[..]),
+            Err(Error::InvalidBase64 {
+                index: 4,
+                byte: b'\r'
+            })
+        );
+        // A bad checksum character beats the length too.
+        assert_eq!(
+            Packet::new_checked(&b"2cAAAAA\r="[..]),
+            Err(Error::InvalidBase64 {
+                index: 7,
+                byte: b'\r'
+            })
+        );
+        // With a clean alphabet the length is still refused.
+        assert_eq!(
+            Packet::new_checked(&b"2cAAAAAmn"[..]),
+            Err(Error::InvalidBase64Length)
+        );
     }
 
     #[test]
