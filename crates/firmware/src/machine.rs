@@ -2,7 +2,7 @@
 
 use protocol::{
     AckRepr, AddressFilter, DataRepr, DeviceId, Error, Instruction, Instructions, Kind,
-    MAX_PROGRAM_LEN, RobotReceiver,
+    MAX_FRAME_PAYLOAD_LEN, RobotReceiver,
 };
 
 use crate::command::{Command, Queue, op};
@@ -42,8 +42,11 @@ pub mod error_code {
     pub const UNKNOWN_OPCODE: u8 = 0x02;
     /// `[0x03, offset, opcode]`: the argument of this instruction is cut off.
     pub const TRUNCATED_ARGUMENT: u8 = 0x03;
-    /// `[0x04, 0, 0]`: the payload could not be decoded (not expected after
-    /// the receiver's checks).
+    /// `[0x04, 0, 0]`: the payload could not be decoded. Cannot happen: the
+    /// receiver hands out only checked frames, and the payload buffer holds
+    /// the largest payload such a frame carries (`MAX_FRAME_PAYLOAD_LEN`,
+    /// 41 bytes with a bare `\n`); kept so that a broken invariant is
+    /// reported rather than ignored.
     pub const BAD_PAYLOAD: u8 = 0x04;
 }
 
@@ -161,7 +164,10 @@ impl Firmware {
 
     /// One byte from the radio UART.
     pub fn on_byte(&mut self, byte: u8, now_ms: u32, hw: &mut impl Hardware) {
-        let mut payload = [0u8; MAX_PROGRAM_LEN];
+        // Room for every frame the receiver hands out, including a 60-byte
+        // line ended by a bare '\n' (41 bytes, one more than a program sent
+        // with "\r\n" can have): such a program is run like any other.
+        let mut payload = [0u8; MAX_FRAME_PAYLOAD_LEN];
         let len = {
             let Some(Ok(packet)) = self.rx.push(byte) else {
                 return;
@@ -383,7 +389,11 @@ impl Firmware {
         // caller passes a 2-byte C `int`: it overwrote the saved frame pointer
         // and crashed the firmware at the first drive poll (found by the
         // simavr harness; `.ci/parts/avr.sh` now refuses an ELF that links it).
-        let progress = if a.dir < 0 { progress.saturating_neg() } else { progress };
+        let progress = if a.dir < 0 {
+            progress.saturating_neg()
+        } else {
+            progress
+        };
         let remaining = a.target_ticks.saturating_sub(progress);
         if remaining <= 0 {
             return Some(Outcome::Done);

@@ -212,7 +212,7 @@ fn empty_program_cancels_interruptible_commands() {
 
 #[test]
 fn move_finishes_on_odometry_near_target() {
-    for d in [300i16, -500, 50] {
+    for d in [50i16, 100, 200, 300, 400, 500, -50, -300, -500] {
         let mut s = Sim::new(robot2());
         s.send(&[Instruction::Move(d)]);
         s.run_until(4000);
@@ -220,7 +220,8 @@ fn move_finishes_on_odometry_near_target() {
         assert_eq!(outcome, Outcome::Done, "move {d}");
         let err = s.hw.robot.distance_mm() - f64::from(d);
         println!("move {d}: {err:.2} mm off, ended at {t_end} ms");
-        assert!(err.abs() < 5.0, "move {d}: ended {err:.1} mm off");
+        // README: within 2 mm of a 50 to 500 mm move (at most 1.6 measured).
+        assert!(err.abs() < 2.0, "move {d}: ended {err:.2} mm off");
         // A profile, not a bang-bang: 300 mm at up to 1 m/s takes > 0.3 s.
         assert!(t_end as f64 > f64::from(d.unsigned_abs()) / 1.0 * 0.9);
         assert!(s.hw.robot.heading_arcmin().abs() < 30.0);
@@ -238,7 +239,8 @@ fn spin_turns_clockwise_by_arcminutes() {
         "spin 5400: {err:.1} arc-minutes off, ended at {} ms",
         s.ended()[0].0
     );
-    assert!(err.abs() < 90.0, "spin ended {err:.0} arc-minutes off");
+    // README: within 45 arc-minutes of a 90 degree spin (41.9 measured).
+    assert!(err.abs() < 45.0, "spin ended {err:.1} arc-minutes off");
     assert!(s.hw.robot.distance_mm().abs() < 5.0);
 }
 
@@ -318,6 +320,38 @@ fn bad_bytecode_is_acked_then_refused() {
         s.hw.robot.serial().iter().filter(|&&b| b == b'$').count(),
         2
     );
+    assert!(s.fw.queue().is_empty());
+}
+
+#[test]
+fn a_41_byte_program_with_a_bare_newline_runs() {
+    // 13 x wait 1 (39 bytes) + speed 200 (2): 41 bytes, 55 base64 characters,
+    // 59 with the header and checksum: 60 bytes on the wire with a bare '\n'.
+    let mut program = [0x00, 0x01, 0x00].repeat(13);
+    program.extend([0x09, 200]);
+    assert_eq!(program.len(), protocol::MAX_PROGRAM_LEN + 1);
+    let mut line = [0u8; 80];
+    let n = DataRepr {
+        target: DeviceId::ROBOT_2,
+        source: DeviceId::COMPUTER,
+        payload: &program,
+    }
+    .emit(&mut line)
+    .unwrap();
+    line[n - 2] = b'\n';
+    let line = &line[..n - 1];
+    assert_eq!(line.len(), 60);
+    let mut s = Sim::new(robot2());
+    for &b in line {
+        s.fw.on_byte(b, s.now, &mut s.hw);
+    }
+    let serial = s.hw.robot.serial().to_vec();
+    assert!(serial.starts_with(b"c$"), "acked: {serial:?}");
+    assert_eq!(error_frames(&serial), Vec::<Vec<u8>>::new());
+    assert_eq!((s.fw.stats().programs, s.fw.stats().refused), (1, 0));
+    assert_eq!(s.fw.queue().len(), 14);
+    s.run_until(20);
+    assert_eq!(s.fw.speed(), 200);
     assert!(s.fw.queue().is_empty());
 }
 

@@ -1,7 +1,7 @@
 //! Streaming receiver: radio bytes in, complete checked frames out.
 
-use crate::packet::{Packet, trim_line_end};
-use crate::{DeviceId, Error};
+use crate::packet::{CHECKSUM_LEN, HEADER_LEN, Packet, trim_line_end};
+use crate::{DeviceId, Error, base64};
 
 /// Which targets a receiver accepts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -81,11 +81,14 @@ impl ReceiverStats {
 }
 
 /// A line-oriented receiver with a buffer of `N` bytes, where `N` counts the
-/// whole line including `\r\n` (the robot uses 60).
+/// whole line up to and including the `\n` (the robot uses 60, the spec's
+/// "counting everything up to and including the newline").
 ///
 /// Feed it one byte at a time with [`Receiver::push`]. A line longer than `N`
 /// is discarded and the receiver resynchronises at the next `\n`. A missing
-/// `\r` before the `\n` is tolerated. Never panics.
+/// `\r` before the `\n` is tolerated, so a frame handed out is at most
+/// `N - 2` bytes when the line ended in `\r\n` and at most `N - 1`
+/// ([`Receiver::max_frame_len`]) when it ended in a bare `\n`. Never panics.
 #[derive(Clone, Debug)]
 pub struct Receiver<const N: usize> {
     buf: [u8; N],
@@ -119,6 +122,20 @@ impl<const N: usize> Receiver<N> {
     /// The usable capacity: the longest line, line end included.
     pub const fn capacity() -> usize {
         N
+    }
+
+    /// The longest frame [`Receiver::push`] hands out: `N - 1` bytes, from
+    /// an `N`-byte line ended by a bare `\n` (`N - 2` with `\r\n`).
+    pub const fn max_frame_len() -> usize {
+        N.saturating_sub(1)
+    }
+
+    /// The largest payload of a data frame [`Receiver::push`] hands out:
+    /// what the base64 characters of [`Receiver::max_frame_len`] carry (41
+    /// bytes for `N = 60`). A payload buffer of this size never makes
+    /// [`Packet::decode_payload`] fail on a frame from this receiver.
+    pub const fn max_payload_len() -> usize {
+        base64::decoded_len(Self::max_frame_len().saturating_sub(HEADER_LEN + CHECKSUM_LEN))
     }
 
     /// Counters so far.
@@ -241,6 +258,46 @@ mod tests {
         // And the receiver is in sync again.
         let n = frame(&[7; 3], &mut line);
         assert_eq!(feed(&mut rx, &line[..n]), (1, None));
+    }
+
+    #[test]
+    fn a_bare_newline_leaves_room_for_one_more_character() {
+        // The spec counts everything up to and including the newline: 59
+        // characters and a bare '\n' are 60 bytes, so the frame is taken.
+        assert_eq!(Receiver::<60>::max_frame_len(), 59);
+        assert_eq!(Receiver::<60>::max_payload_len(), 41);
+        let mut rx = Receiver::<60>::new(AddressFilter::only(DeviceId::ROBOT_2));
+        let mut line = [0u8; 80];
+        let n = frame(&[7; 41], &mut line);
+        assert_eq!(n, 61);
+        line[n - 2] = b'\n';
+        let mut got = 0;
+        for &b in &line[..n - 1] {
+            if let Some(r) = rx.push(b) {
+                let p = r.unwrap();
+                assert_eq!(p.into_inner().len(), 59);
+                let mut out = [0u8; Receiver::<60>::max_payload_len()];
+                assert_eq!(p.decode_payload(&mut out).unwrap(), &[7; 41]);
+                got += 1;
+            }
+        }
+        assert_eq!(got, 1);
+        // One character more is 61 bytes with the bare '\n': discarded.
+        let n = frame(&[7; 42], &mut line);
+        line[n - 2] = b'\n';
+        assert_eq!(feed(&mut rx, &line[..n - 1]), (0, Some(Error::Overlong)));
+        // And 59 characters with "\r\n" are 61 bytes: discarded too.
+        let n = frame(&[7; 41], &mut line);
+        assert_eq!(feed(&mut rx, &line[..n]), (0, Some(Error::Overlong)));
+    }
+
+    #[test]
+    fn max_lengths_of_small_receivers() {
+        assert_eq!(Receiver::<0>::max_frame_len(), 0);
+        assert_eq!(Receiver::<0>::max_payload_len(), 0);
+        assert_eq!(Receiver::<5>::max_payload_len(), 0);
+        // 64: 63 - 4 = 59 characters, 4k + 3: 44 bytes.
+        assert_eq!(Receiver::<64>::max_payload_len(), 44);
     }
 
     #[test]

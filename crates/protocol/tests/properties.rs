@@ -98,3 +98,46 @@ proptest! {
         prop_assert_eq!(got, 1);
     }
 }
+
+proptest! {
+    /// The receiver's length rule (everything up to and including the '\n'
+    /// counts, at most 60) and the payload bound that follows from it.
+    #[test]
+    fn receiver_takes_exactly_the_lines_that_fit(
+        target in device(),
+        payload in prop::collection::vec(any::<u8>(), 0..=45),
+        bare_newline in any::<bool>(),
+        noise in prop::collection::vec(any::<u8>(), 0..200),
+    ) {
+        type Rx = Receiver<60>;
+        let mut rx = Rx::new(AddressFilter::any());
+        // Whatever came before, after a '\n' every frame handed out is within
+        // the bounds, and a data frame decodes into max_payload_len bytes.
+        for &b in noise.iter().chain(b"\n") {
+            if let Some(Ok(p)) = rx.push(b) {
+                prop_assert!(p.into_inner().len() <= Rx::max_frame_len());
+                let mut out = [0u8; Rx::max_payload_len()];
+                prop_assert!(p.decode_payload(&mut out).is_ok());
+            }
+        }
+        let repr = DataRepr { target, source: DeviceId::COMPUTER, payload: &payload };
+        let mut line = [0u8; 80];
+        let mut n = repr.emit(&mut line).unwrap();
+        if bare_newline {
+            line[n - 2] = b'\n';
+            n -= 1;
+        }
+        let mut got = None;
+        for &b in &line[..n] {
+            if let Some(r) = rx.push(b) {
+                got = Some(r.map(|p| p.into_inner().len()));
+            }
+        }
+        if n <= 60 {
+            prop_assert_eq!(got, Some(Ok(n - if bare_newline { 1 } else { 2 })));
+            prop_assert!(payload.len() <= protocol::MAX_FRAME_PAYLOAD_LEN);
+        } else {
+            prop_assert_eq!(got, Some(Err(protocol::Error::Overlong)));
+        }
+    }
+}
