@@ -42,6 +42,9 @@ pub struct DetectorParams {
     /// Re-segment a plate's window with stricter thresholds when its marker
     /// dots merged into one blob (blur, a line under the plate). Default on.
     pub resegment: bool,
+    /// At most this many windows are re-segmented per frame (largest centre
+    /// blobs first), bounding the cost on noisy frames. Default 3.
+    pub max_resegment: usize,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
     /// Frame area classified beyond the pitch outline, mm (so that dots of
@@ -62,6 +65,7 @@ impl Default for DetectorParams {
             ball_min_side_px: 5.0,
             min_confidence: 0.15,
             resegment: true,
+            max_resegment: 3,
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
         }
@@ -325,6 +329,7 @@ impl Detector {
         let half = p.window_px * s / 2.0;
         let dd = p.dot_distance_px * s;
         let mut cands = Vec::new();
+        let mut resegmented = 0usize;
         for team in Team::ALL {
             let colour = match team {
                 Team::Yellow => ColourName::Yellow,
@@ -346,7 +351,10 @@ impl Detector {
                     self.cal.plate.heading_offset_deg,
                 );
                 let mut best = base;
-                if p.resegment && best.as_ref().is_none_or(|b| b.confidence < 0.5) {
+                if p.resegment
+                    && resegmented < p.max_resegment
+                    && best.as_ref().is_none_or(|b| b.confidence < 0.5)
+                {
                     // marker dots merged into one large blob (blur, a white
                     // line under the plate, the plate itself): split them
                     // with stricter thresholds inside the window
@@ -367,6 +375,7 @@ impl Detector {
                         }
                         let range = self.cal.colour(colour);
                         if win_hsv.is_none() {
+                            resegmented += 1;
                             win_hsv = Some(window_hsv(&frame, win));
                         }
                         let hsv = win_hsv.as_deref().unwrap_or(&[]);
