@@ -43,7 +43,8 @@ pub struct DetectorParams {
     /// dots merged into one blob (blur, a line under the plate). Default on.
     pub resegment: bool,
     /// At most this many windows are re-segmented per frame (largest centre
-    /// blobs first), bounding the cost on noisy frames. Default 3.
+    /// blobs first, windows with at least one dot), bounding the cost on
+    /// noisy frames. Default 4.
     pub max_resegment: usize,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
@@ -65,7 +66,7 @@ impl Default for DetectorParams {
             ball_min_side_px: 5.0,
             min_confidence: 0.15,
             resegment: true,
-            max_resegment: 3,
+            max_resegment: 4,
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
         }
@@ -351,7 +352,13 @@ impl Detector {
                     self.cal.plate.heading_offset_deg,
                 );
                 let mut best = base;
+                // a window with no dot at all is not a plate to rescue
+                let some_dot = pinks
+                    .iter()
+                    .chain(&greens)
+                    .any(|b| (b.cx - cc[0]).abs() <= half && (b.cy - cc[1]).abs() <= half);
                 if p.resegment
+                    && some_dot
                     && resegmented < p.max_resegment
                     && best.as_ref().is_none_or(|b| b.confidence < 0.5)
                 {
