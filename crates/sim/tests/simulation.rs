@@ -328,3 +328,28 @@ fn bad_simulation_parameters_are_errors() {
     };
     assert!(Simulation::new(p).is_err());
 }
+
+#[test]
+fn a_lost_packet_is_neither_acked_nor_executed() {
+    let mut p = SimParams {
+        seed: 9,
+        robots: vec![(Team::Blue, Role::Green)],
+        ..SimParams::default()
+    };
+    p.radio.packet_loss = 1.0;
+    let mut sim = Simulation::new(p).unwrap();
+    let start = sim.robot_pose(Team::Blue, Role::Green).unwrap();
+    let mut link = sim.computer_link(Team::Blue);
+    send(&sim, &mut link, DeviceId::ROBOT_2, &[0x02, 0x2c, 0x01]);
+    sim.step(ms(2000));
+    let mut buf = [0u8; 64];
+    assert_eq!(link.read(&mut buf, sim.now()).unwrap(), 0, "no ack");
+    let end = sim.robot_pose(Team::Blue, Role::Green).unwrap();
+    assert!(dist(start.mm, end.mm) < 1.0);
+    // the other team's channel is a different medium: its robot 2 is not this one
+    let mut yellow = sim.computer_link(Team::Yellow);
+    send(&sim, &mut yellow, DeviceId::ROBOT_2, &[0x02, 0x2c, 0x01]);
+    sim.step(ms(2000));
+    let end = sim.robot_pose(Team::Blue, Role::Green).unwrap();
+    assert!(dist(start.mm, end.mm) < 1.0);
+}
