@@ -238,3 +238,56 @@ fn listen_prints_decoded_traffic() {
     assert_eq!(lines[3]["kind"], "malformed");
     assert!(lines[3]["error"].as_str().unwrap().contains("checksum"));
 }
+
+#[test]
+fn send_reports_a_lost_stick_once_not_every_poll() {
+    // The stick goes away 300 ms into a send that robot 1 never acks: the
+    // binary keeps resending into a missing device for the rest of its
+    // timeout. Before, that printed one WARN per 1 ms poll (958 lines).
+    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let behaviour = StickBehaviour {
+        data_mode: true,
+        ..StickBehaviour::default()
+    };
+    let stick = FakeStick::start(behaviour, robot);
+    let port = stick.path.to_string_lossy().into_owned();
+    let child = Command::new(env!("CARGO_BIN_EXE_touchline"))
+        .args([
+            "radio",
+            "send",
+            "--port",
+            &port,
+            "--robot",
+            "1",
+            "move 10",
+            "--timeout-ms",
+            "1500",
+            "--resend-min-ms",
+            "50",
+            "--resend-max-ms",
+            "80",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run touchline");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    stick.unplug();
+    let out = child.wait_with_output().expect("wait for touchline");
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    let lines: Vec<&str> = err.lines().collect();
+    assert!(
+        lines.len() <= 8,
+        "{} stderr lines for one lost device:\n{err}",
+        lines.len()
+    );
+    let lost: Vec<&&str> = lines
+        .iter()
+        .filter(|l| l.starts_with("radio stick") && l.contains("unreachable"))
+        .collect();
+    assert_eq!(lost.len(), 1, "reported once:\n{err}");
+    assert!(!lost[0].contains('\u{1b}'), "no ANSI codes: {:?}", lost[0]);
+    assert!(err.contains("no ack from robot 1 within 1500 ms"), "{err}");
+    assert!(err.contains("last link error"), "{err}");
+}

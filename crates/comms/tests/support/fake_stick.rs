@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use nix::fcntl::{FcntlArg, OFlag, fcntl};
+use nix::fcntl::{FcntlArg, FdFlag, OFlag, fcntl};
 use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
 
 /// The robot on the far side of the stick.
@@ -194,6 +194,12 @@ pub fn raw_pty() -> (File, OwnedFd, PathBuf) {
         FcntlArg::F_SETFL(OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK),
     )
     .expect("setfl");
+    // Close-on-exec (openpty does not set it): a binary under test started
+    // with `Command` must not inherit the master, or closing ours would not
+    // hang the pty up (`unplug` would go unnoticed by the child).
+    for fd in [pty.master.as_fd(), pty.slave.as_fd()] {
+        fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC)).expect("setfd");
+    }
     use std::os::fd::AsRawFd;
     let path =
         std::fs::read_link(format!("/proc/self/fd/{}", pty.slave.as_raw_fd())).expect("slave path");

@@ -201,10 +201,23 @@ fn send(
         .map(|f| String::from_utf8_lossy(protocol::trim_line_end(f)).into_owned())
         .unwrap_or_default();
     let deadline = clock.now() + Duration::from_millis(timeout_ms);
+    // Reported on a change only: a missing stick fails every 1 ms poll.
+    let mut link_up = true;
     loop {
         let now = clock.now();
-        if let Err(e) = mgr.poll(now) {
-            tracing::warn!("{e}");
+        match mgr.poll(now) {
+            Err(e) if link_up => {
+                eprintln!(
+                    "radio stick {} unreachable ({e}); resending if it comes back within the timeout",
+                    port.port
+                );
+                link_up = false;
+            }
+            Ok(()) if !link_up => {
+                eprintln!("radio stick {} is back", port.port);
+                link_up = true;
+            }
+            _ => {}
         }
         for event in mgr.drain_events() {
             match event {
