@@ -440,7 +440,7 @@ impl Renderer {
             team: r.team,
             role: r.role,
             px: centre,
-            heading_deg: (a + self.params.heading_offset_deg).rem_euclid(360.0),
+            heading_deg: wrap_deg(a + self.params.heading_offset_deg),
             pitch_mm: r.mm,
         }
     }
@@ -586,6 +586,12 @@ impl Renderer {
 }
 
 const NOISE_SLACK: usize = 4096;
+
+/// Degrees into [0, 360) (`rem_euclid` alone can round up to 360.0).
+fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w >= 360.0 { 0.0 } else { w }
+}
 
 /// Angle of the odd corner dot from the plate centre, relative to the
 /// robot's heading: heading = angle(odd -> centre) + 45 puts it at +135.

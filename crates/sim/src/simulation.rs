@@ -392,6 +392,24 @@ impl Simulation {
             self.kick_off();
             return;
         }
+        // a ball that got out of the walls (it should not) goes back at once
+        let r_out = 2.0 * r;
+        let inside = ball[0] > -pitch::GOAL_DEPTH_MM - r_out
+            && ball[0] < pitch::LENGTH_MM + pitch::GOAL_DEPTH_MM + r_out
+            && ball[1] > -r_out
+            && ball[1] < pitch::WIDTH_MM + r_out;
+        if !inside || !(ball[0].is_finite() && ball[1].is_finite()) {
+            let to = self.free_neutral_spot(pitch::CENTRE_MM);
+            self.physics.place_ball(to, [0.0, 0.0]);
+            self.events.push(SimEvent::BallReplaced {
+                at_ms,
+                from: ball,
+                to,
+            });
+            self.idle_anchor = to;
+            self.idle_since_us = self.now_us;
+            return;
+        }
         // idle ball
         let rules = &self.params.rules;
         if dist(ball, self.idle_anchor) > rules.ball_idle_mm {

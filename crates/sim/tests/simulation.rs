@@ -353,3 +353,27 @@ fn a_lost_packet_is_neither_acked_nor_executed() {
     let end = sim.robot_pose(Team::Blue, Role::Green).unwrap();
     assert!(dist(start.mm, end.mm) < 1.0);
 }
+
+#[test]
+fn a_ball_outside_the_walls_is_put_back_at_once() {
+    let mut sim = Simulation::new(SimParams {
+        seed: 10,
+        robots: vec![],
+        ..SimParams::default()
+    })
+    .unwrap();
+    sim.take_events();
+    sim.physics_mut().place_ball([1000.0, 2400.0], [0.0, 0.0]);
+    sim.step(ms(20));
+    let ev = sim.take_events();
+    assert!(
+        matches!(
+            ev[..],
+            [SimEvent::BallReplaced {
+                to: [1500.0, 1100.0],
+                ..
+            }]
+        ),
+        "{ev:?}"
+    );
+}
