@@ -398,7 +398,8 @@ impl Simulation {
             && ball[0] < pitch::LENGTH_MM + pitch::GOAL_DEPTH_MM + r_out
             && ball[1] > -r_out
             && ball[1] < pitch::WIDTH_MM + r_out;
-        if !inside || !(ball[0].is_finite() && ball[1].is_finite()) {
+        // (NaN compares false, so a non-finite ball is "outside" too)
+        if !inside {
             let to = self.free_neutral_spot(pitch::CENTRE_MM);
             self.physics.place_ball(to, [0.0, 0.0]);
             self.events.push(SimEvent::BallReplaced {
