@@ -1,6 +1,7 @@
 //! The reliability scenario of issue 5, shared by the test
-//! (`tests/reliability.rs`, smaller) and the example that prints the figures
-//! (`examples/reliability.rs`, the full 10000 programs).
+//! (`tests/reliability.rs`, which runs the full 10000 programs per mode and
+//! asserts on the outcome) and the example that prints the figures
+//! (`examples/reliability.rs`, 10000 programs by default, N on request).
 //!
 //! One simulated radio channel (`comms::sim_radio`) with three endpoints:
 //! the computer (a `CommsManager` over a `ChannelLink`) and two robots, each
