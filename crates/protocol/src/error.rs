@@ -42,6 +42,12 @@ fn ch(b: u8) -> char {
     if b.is_ascii_graphic() { b as char } else { '?' }
 }
 
+/// For `{:?}`: ASCII as itself (so a control character shows escaped, e.g.
+/// `'\r'`), anything else as `'?'` (the hex code is printed beside it).
+fn quoted(b: u8) -> char {
+    if b.is_ascii() { b as char } else { '?' }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
@@ -52,12 +58,12 @@ impl fmt::Display for Error {
             Error::UnknownDevice(b) => write!(
                 f,
                 "unknown device id {:?} (0x{b:02x}); expected one of 1, 2, c, d, e",
-                ch(b)
+                quoted(b)
             ),
             Error::InvalidBase64 { index, byte } => write!(
                 f,
                 "invalid base64 character {:?} (0x{byte:02x}) at index {index}",
-                ch(byte)
+                quoted(byte)
             ),
             Error::InvalidBase64Length => {
                 f.write_str("invalid base64 length (4k+1 characters cannot encode whole bytes)")
@@ -71,7 +77,9 @@ impl fmt::Display for Error {
                 ch(expected[1])
             ),
             Error::MalformedAck => f.write_str("malformed ack (expected <target>$<checksum>)"),
-            Error::NotForUs(b) => write!(f, "frame addressed to {:?}, not to this device", ch(b)),
+            Error::NotForUs(b) => {
+                write!(f, "frame addressed to {:?}, not to this device", quoted(b))
+            }
             Error::BufferTooSmall => f.write_str("output buffer too small"),
             Error::UnknownOpcode { offset, opcode } => {
                 write!(f, "unknown opcode 0x{opcode:02x} at byte {offset}")

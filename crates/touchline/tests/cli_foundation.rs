@@ -62,6 +62,19 @@ fn invalid_input_names_the_problem() {
     assert!(fails(&["packet", "decode", "xcA4QDmn"]).contains("unknown device"));
     assert!(fails(&["packet", "decode", "2c"]).contains("too short"));
     assert!(fails(&["packet", "decode", "2cA=QDmn"]).contains("invalid base64"));
+    // A stray character is named, with its place, before the bad length it
+    // makes (5 data characters here).
+    let err = fails(&["packet", "decode", "2cA4\rQDmn"]);
+    assert!(
+        err.contains(r"invalid base64 character '\r' (0x0d) at index 4"),
+        "{err}"
+    );
+    // Indices past 255 are the real ones.
+    let long = format!("2c{}=AAA", "A".repeat(300));
+    let err = fails(&["packet", "decode", &format!("{long}AA")]);
+    assert!(err.contains("'=' (0x3d) at index 302"), "{err}");
+    let err = fails(&["packet", "checksum", &long]);
+    assert!(err.contains("'=' (0x3d) at index 302"), "{err}");
     assert!(fails(&["packet", "ack", "c$mn"]).contains("acks are not acknowledged"));
     assert!(fails(&["packet", "encode", "--to", "x", "--from", "c", "00"]).contains("--to"));
     assert!(fails(&["packet", "encode", "--to", "2", "--from", "c", "0g"]).contains("'g'"));
