@@ -164,3 +164,30 @@ fn thresholds_carry_over_to_the_next_frame() {
     let s = run(&l1, &cal);
     check(&l1, &s, "(thresholds from bg0)");
 }
+
+/// bg0 and bg1 are the same static scene: frame-to-frame velocities of all
+/// four robots and the ball are small (measurement jitter only).
+#[test]
+fn static_scene_has_near_zero_velocities() {
+    let l0 = common::label("bg0.png");
+    let cal = common::calibrate(&l0, &common::load("bg0.png"), 2);
+    let mut det = Detector::new(&cal).unwrap();
+    let mut tracker = vision::Tracker::new();
+    let mut last = vision::Velocities::default();
+    for (i, name) in ["bg0.png", "bg1.png"].into_iter().enumerate() {
+        let img = common::load(name);
+        let d = det.detect(RgbFrame::from_image(&img).unwrap()).unwrap();
+        last = tracker.update(&d, std::time::Duration::from_millis(40 * i as u64));
+    }
+    assert_eq!(last.robots.len(), 4, "{last:?}");
+    for v in &last.robots {
+        let speed = (v.mm_per_s[0].powi(2) + v.mm_per_s[1].powi(2)).sqrt();
+        assert!(speed < 150.0, "{v:?}");
+        assert!(v.heading_deg_per_s.abs() < 100.0, "{v:?}");
+    }
+    let b = last.ball.expect("ball in both frames");
+    assert!(
+        (b.mm_per_s[0].powi(2) + b.mm_per_s[1].powi(2)).sqrt() < 150.0,
+        "{b:?}"
+    );
+}
