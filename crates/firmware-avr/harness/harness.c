@@ -927,6 +927,44 @@ static void test_dedupe(void)
     check_no_reset();
 }
 
+/* The spec counts a packet's bytes up to and including the newline (at most
+ * 60), and the receiver allows a bare '\n': 59 characters then carry a
+ * 41-byte program, one more than with "\r\n". It must run, not be refused
+ * with error 04. */
+static void test_bare_newline(void)
+{
+    printf("\n# 60 bytes ended by a bare LF: a 41-byte program runs\n");
+    boot_ready(1, 400);
+    uint8_t prog[41];
+    int n = 0;
+    for (int i = 0; i < 12; i++) { /* wait 1 */
+        prog[n++] = 0x00;
+        prog[n++] = 0x01;
+        prog[n++] = 0x00;
+    }
+    prog[n++] = 0x09; /* speed 200 */
+    prog[n++] = 200;
+    prog[n++] = 0x04; /* kick 100 */
+    prog[n++] = 0x64;
+    prog[n++] = 0x00;
+    char pkt[128], ck[3], ack[16];
+    make_packet(robot, 'c', prog, n, pkt, ck);
+    int len = (int)strlen(pkt);
+    pkt[len - 2] = '\n'; /* drop the CR */
+    pkt[len - 1] = 0;
+    snprintf(ack, sizeof ack, "c$%s\r\n", ck);
+    avr_cycle_count_t t0 = avr->cycle;
+    int mark = tx_n;
+    send_str(pkt);
+    run_ms(1500);
+    check(n == 41 && (int)strlen(pkt) == 60, "packet: %d-byte program, %d bytes on the wire", n, (int)strlen(pkt));
+    check(tx_find(mark, ack) == mark, "acked (c$%s)", ck);
+    char err_start[4] = {'\n', 'e', robot, 0};
+    check(tx_find(mark, err_start) < 0, "no error frame to e (%d bytes sent)", tx_n - mark);
+    check(kick_pulses(t0) == 1, "the program ran to its kick (%d pulses)", kick_pulses(t0));
+    check_no_reset();
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -949,6 +987,7 @@ int main(int argc, char **argv)
     test_replace();
     test_spin_close();
     test_dedupe();
+    test_bare_newline();
     test_back_to_back();
     test_registers();
     test_watchdog();
