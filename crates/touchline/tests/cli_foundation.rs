@@ -153,6 +153,11 @@ fn firmware_trace_kick_and_replacement() {
     assert_eq!(kick_len, 200);
     assert_eq!(cmds[6]["outcome"], "replaced");
     assert_eq!(cmds[6]["end_ms"], 2300);
+    // Each packet is complete at its --at time: acked and started then.
+    assert_eq!(cmds[0]["start_ms"], 0);
+    assert_eq!(acks[2]["ack_ms"], 2000);
+    assert_eq!(cmds[6]["start_ms"], 2000);
+    assert_eq!(acks[3]["ack_ms"], 2300);
     // Time order.
     let t = |l: &serde_json::Value| {
         l.get("start_ms")

@@ -12,17 +12,13 @@ use serde::Serialize;
 
 use super::packet::{parse_device, parse_hex};
 
-/// Radio UART speed; 10 bits per byte on the air (start, 8 data, stop).
-const BAUD: u64 = 115_200;
-const BITS_PER_BYTE: u64 = 10;
-
 #[derive(Subcommand)]
 pub enum FirmwareCmd {
     /// Deliver programs at given times and print the low-level commands and acks as JSON lines.
     ///
-    /// Each program goes to the robot as a complete radio packet, byte by byte
-    /// at 115200 baud (10 bits a byte); the core is polled every 1 ms on the
-    /// host model robot. Lines, in time order:
+    /// Each program reaches the robot as a complete radio packet at its time
+    /// (all its bytes through the receiver in that millisecond); the core is
+    /// polled every 1 ms on the host model robot. Lines, in time order:
     /// `{"start_ms","end_ms","op","arg","interruptible","outcome"}` per started
     /// low-level command and `{"ack_ms","ack"}` per ack sent. `op` is one of
     /// wait, brake, open_grabbers, close_slow, close_fast, kick, move, spin,
@@ -139,12 +135,11 @@ fn trace(args: &TraceArgs) -> anyhow::Result<Vec<String>> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     programs.sort_by_key(|p| p.0);
 
-    // Byte arrival times (us): one transmitter, so a packet that would
-    // overlap the previous one starts after it.
-    // Time is counted in bit periods (1/BAUD s) so that rounding does not
-    // accumulate over a packet.
+    // Each packet is complete at its time: all its bytes reach the receiver
+    // (one by one, in order) in the millisecond given, so the ack and the
+    // first command carry exactly that time. Packets at the same time go in
+    // the order given.
     let mut arrivals: Vec<(u64, u8)> = Vec::new();
-    let mut cursor_bits = 0u64;
     for (ms, payload) in &programs {
         if payload.len() > MAX_PROGRAM_LEN {
             eprintln!(
@@ -159,12 +154,7 @@ fn trace(args: &TraceArgs) -> anyhow::Result<Vec<String>> {
         };
         let mut line = vec![0u8; repr.buffer_len()];
         let n = repr.emit(&mut line)?;
-        cursor_bits = cursor_bits.max((u64::from(*ms) * BAUD).div_ceil(1000));
-        for &b in &line[..n] {
-            // A byte is complete one byte-time after its start bit.
-            cursor_bits += BITS_PER_BYTE;
-            arrivals.push((cursor_bits * 1_000_000 / BAUD, b));
-        }
+        arrivals.extend(line[..n].iter().map(|&b| (u64::from(*ms) * 1000, b)));
     }
 
     let mut config = Config::new(robot.as_byte());
