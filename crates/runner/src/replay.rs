@@ -30,6 +30,16 @@ impl ReplayWriter {
                 format!("{} is not a file name", path.display()),
             ));
         }
+        // The file is renamed into place at the end: an existing device,
+        // pipe or socket at `path` would be replaced by a regular file.
+        if let Ok(meta) = std::fs::metadata(path) {
+            if !meta.is_file() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("{} exists and is not a regular file", path.display()),
+                ));
+            }
+        }
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");
         let tmp = PathBuf::from(tmp);
@@ -84,6 +94,15 @@ impl Drop for ReplayWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn regression_replay_to_a_device_is_refused_not_replaced() {
+        let e = ReplayWriter::create(Path::new("/dev/null"))
+            .err()
+            .expect("refused");
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+    }
 
     #[test]
     fn replay_appears_only_when_finished_and_parses_as_web_replay() {

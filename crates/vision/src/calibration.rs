@@ -300,6 +300,13 @@ impl Calibration {
                     name.name()
                 ));
             }
+            if r.min[0] > 180 {
+                return Err(format!(
+                    "colours.{}: H min {} above 180 (H is 0..180; only H max may go above 180 to wrap)",
+                    name.name(),
+                    r.min[0]
+                ));
+            }
             if r.min[1] > r.max[1] || r.min[2] > r.max[2] {
                 return Err(format!("colours.{}: min S/V above max S/V", name.name()));
             }
@@ -419,6 +426,12 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("corners_px"), "{e}");
+        let e = Calibration::from_toml_str(
+            "[colours.red]\nmin = [300, 0, 0]\nmax = [1, 1, 1]\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("colours.red"), "{e}");
         let e = Calibration::from_toml_str("[camera\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("f.toml"), "{e}");
     }

@@ -27,6 +27,15 @@ pub const V_MARGIN: f64 = 0.65;
 /// A clicked pixel needs at least this saturation and value to count.
 pub const MIN_SAMPLE_S: u16 = 40;
 pub const MIN_SAMPLE_V: u16 = 60;
+/// The minimum saturation of a clicked pixel for each colour. Yellow needs
+/// more than the others: the yellow centre dots of the 2016 frames have S
+/// 137 to 255 whatever the light, the carpet at most about 112.
+pub fn click_min_s(c: ColourName) -> u16 {
+    match c {
+        ColourName::Yellow => 120,
+        _ => MIN_SAMPLE_S,
+    }
+}
 /// Pixels of the 3 x 3 that must be of the colour for a click to count.
 pub const MIN_KEPT: usize = 3;
 
@@ -35,7 +44,9 @@ pub const MIN_KEPT: usize = 3;
 pub fn click_hue_range(c: ColourName) -> (u16, u16) {
     match c {
         ColourName::Red => (165, 195),
-        ColourName::Yellow => (15, 40),
+        // Not below 24: the 2016 carpet is a dull orange-brown at H 17-23
+        // (S 60-112, V 60-133) that a wider window took for yellow.
+        ColourName::Yellow => (24, 40),
         ColourName::Blue => (75, 130),
         ColourName::Pink => (140, 185),
         ColourName::Green => (41, 85),
@@ -142,13 +153,14 @@ pub fn fit_clicks(
             });
         };
         let (lo, hi) = click_hue_range(c.colour);
+        let min_s = click_min_s(c.colour);
         let mut kept = Vec::new();
         for dy in -1..=1 {
             for dx in -1..=1 {
                 if let Some([r, g, b]) = frame.pixel(c.x + dx, c.y + dy) {
                     let [h, s, v] = rgb_to_hsv(r, g, b);
                     let hu = unwrap_hue(h, lo);
-                    if hu >= lo && hu <= hi && s >= MIN_SAMPLE_S && v >= MIN_SAMPLE_V {
+                    if hu >= lo && hu <= hi && s >= min_s && v >= MIN_SAMPLE_V {
                         kept.push([hu, s, v]);
                     }
                 }
@@ -164,7 +176,7 @@ pub fn fit_clicks(
                 need: MIN_KEPT,
                 lo,
                 hi,
-                min_s: MIN_SAMPLE_S,
+                min_s,
                 min_v: MIN_SAMPLE_V,
                 h,
                 s,

@@ -16,13 +16,23 @@ pub struct MatchArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Match length, seconds of simulated time (two halves).
-    #[arg(long, default_value_t = 180.0, value_name = "SECONDS")]
+    #[arg(
+        long,
+        default_value_t = 180.0,
+        value_name = "SECONDS",
+        allow_negative_numbers = true
+    )]
     pub duration: f64,
     /// Chance that a radio line (packet or ack) is lost, 0 <= P < 1.
-    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "P",
+        allow_negative_numbers = true
+    )]
     pub radio_loss: f64,
     /// Camera frames per simulated second (1 to 240).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub fps: f64,
     /// Write a replay (JSON lines, one web::TickInfo per frame) for
     /// `touchline serve --replay FILE`.

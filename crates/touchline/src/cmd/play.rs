@@ -49,10 +49,10 @@ pub struct PlayArgs {
     #[arg(long, value_name = "N")]
     pub stick_channel: Option<u8>,
     /// Frames per second for image files (a camera or video sets its own pace).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub fps: f64,
     /// Stop after this many seconds (default: when the input ends).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
 }
 

@@ -35,10 +35,10 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 480)]
     pub height: u32,
     /// Gaussian noise standard deviation, 8-bit levels (0 = none).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
     pub noise: f32,
     /// Brightness factor (0.55 = -45%, 1.35 = +35%).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub brightness: f32,
     /// Colour cast: per-channel gains R,G,B, e.g. 1.1,1.0,0.9.
     #[arg(long, value_parser = parse_cast, default_value = "1,1,1")]
