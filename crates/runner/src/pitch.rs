@@ -231,6 +231,14 @@ pub struct PitchController<L: Link> {
     frames: u64,
     vision_us: Vec<f64>,
     vision_errors: u64,
+    pitch_size_mm: [f64; 2],
+    /// The last frame: its time and size.
+    last_frame: Option<(Duration, [u32; 2])>,
+    /// Smoothed frame rate from the frames' times.
+    fps: Option<f64>,
+    /// Time of the last poll and the last planner run, microseconds.
+    radio_us: f64,
+    planner_us: f64,
 }
 
 impl<L: Link> PitchController<L> {
@@ -253,6 +261,11 @@ impl<L: Link> PitchController<L> {
             frames: 0,
             vision_us: Vec::new(),
             vision_errors: 0,
+            pitch_size_mm: calibration.pitch.size_mm,
+            last_frame: None,
+            fps: None,
+            radio_us: 0.0,
+            planner_us: 0.0,
         })
     }
 
@@ -275,17 +288,73 @@ impl<L: Link> PitchController<L> {
         self.team
             .observe(&self.detections, now, Some(&self.geometry));
         self.frames += 1;
+        if let Some((prev, _)) = self.last_frame {
+            let dt = now.saturating_sub(prev).as_secs_f64();
+            if dt > 0.0 {
+                let rate = 1.0 / dt;
+                self.fps = Some(match self.fps {
+                    Some(f) => 0.9 * f + 0.1 * rate,
+                    None => rate,
+                });
+            }
+        }
+        self.last_frame = Some((now, size));
         &self.detections
     }
 
     /// Radio: acks, messages, resends.
     pub fn poll(&mut self, now: Duration) {
+        let t0 = Instant::now();
         self.team.poll(now);
+        self.radio_us = t0.elapsed().as_secs_f64() * 1e6;
     }
 
     /// Run the planners that are due.
     pub fn plan(&mut self, now: Duration) -> [bool; 2] {
-        self.team.plan_due(now)
+        let t0 = Instant::now();
+        let ran = self.team.plan_due(now);
+        if ran.iter().any(|r| *r) {
+            self.planner_us = t0.elapsed().as_secs_f64() * 1e6;
+        }
+        ran
+    }
+
+    /// What the web UI's live view shows for the last frame (`None`
+    /// before the first): its detections, our robots as the world model
+    /// sees them with the planners' last decisions and programs, the ball
+    /// and its predicted path, the frame rate and the last stage times.
+    /// The frame image is the caller's (it owns the pixels).
+    pub fn tick_info(&self) -> Option<web::TickInfo> {
+        let (time, size) = self.last_frame?;
+        let mut stages_us = std::collections::BTreeMap::new();
+        if let Some(v) = self.vision_us.last() {
+            stages_us.insert("vision".to_string(), *v);
+        }
+        stages_us.insert("planner".to_string(), self.planner_us);
+        stages_us.insert("radio".to_string(), self.radio_us);
+        let mut info = crate::tick::TickParts {
+            frame: self.frames - 1,
+            time,
+            size,
+            pitch_size_mm: self.pitch_size_mm,
+            score: [0, 0],
+            clock: Some(web::Clock {
+                elapsed_s: time.as_secs_f64(),
+                duration_s: None,
+                half: None,
+            }),
+            detections: &self.detections,
+            robots: crate::tick::our_robots(&self.team),
+            ball: crate::tick::ball_state(self.team.world()),
+            fps: self.fps.unwrap_or(0.0),
+            stages_us,
+            events: Vec::new(),
+        }
+        .into_tick();
+        if self.fps.is_none() {
+            info.stats.fps = None;
+        }
+        Some(info)
     }
 
     pub fn team(&self) -> &TeamController<L> {

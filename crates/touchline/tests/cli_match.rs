@@ -258,3 +258,136 @@ fn play_errors_are_clear() {
     assert!(!e.contains("panicked"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// One HTTP/1.1 GET on `addr`; the status code and the body.
+fn http_get(addr: &str, path: &str) -> std::io::Result<(u16, String)> {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr)?;
+    s.set_read_timeout(Some(std::time::Duration::from_secs(5)))?;
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut resp = String::new();
+    s.read_to_string(&mut resp)?;
+    let code = resp
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = resp
+        .split_once("\r\n\r\n")
+        .map(|(_, b)| b.to_string())
+        .unwrap_or_default();
+    Ok((code, body))
+}
+
+/// `play --serve`: while the real-pitch loop runs (simulator frames, a fake
+/// stick on a pseudo-terminal), the web UI answers and plays it as a live
+/// source, with the loop's ticks.
+#[test]
+fn play_serve_shows_the_loop_on_the_web_ui() {
+    use std::io::BufRead;
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let dir = tmp("play-serve");
+    let frames = dir.join("frames");
+    let out = touchline(&[
+        "sim",
+        "render",
+        "--seed",
+        "3",
+        "--frames",
+        "6",
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (robot, _log) = FirmwareRobot::new(DeviceId::ROBOT_1);
+    let stick = FakeStick::start(
+        StickBehaviour {
+            data_mode: true,
+            ..StickBehaviour::default()
+        },
+        robot,
+    );
+    let port = stick.path.to_string_lossy().into_owned();
+    let cal = frames.join("calibration.toml");
+    let pattern = format!("{}/*.png", frames.display());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_touchline"))
+        .args([
+            "play",
+            "--camera",
+            &pattern,
+            "--radio",
+            &port,
+            "--team",
+            "yellow",
+            "--calibration",
+            cal.to_str().unwrap(),
+            "--fps",
+            "2",
+            "--duration",
+            "60",
+            "--serve",
+            "--port",
+            "0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run touchline play --serve");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .split("http://")
+        .nth(1)
+        .and_then(|r| r.split('/').next())
+        .map(str::to_string);
+    let Some(addr) = addr else {
+        let _ = child.kill();
+        let out = child.wait_with_output().unwrap();
+        panic!("no address in {line:?}: {}", text(&out.stderr));
+    };
+    assert!(addr.starts_with("127.0.0.1:"), "{line}");
+    // Bounded: the status says live, and a tick from the loop arrives.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let (mut status, mut tick) = (None, None);
+    while Instant::now() < deadline && (status.is_none() || tick.is_none()) {
+        if status.is_none() {
+            if let Ok((200, body)) = http_get(&addr, "/api/status") {
+                let v: serde_json::Value = serde_json::from_str(&body).unwrap();
+                if v["source"] == "live" {
+                    status = Some(v);
+                }
+            }
+        }
+        if tick.is_none() {
+            if let Ok((200, body)) = http_get(&addr, "/api/tick") {
+                tick = Some(serde_json::from_str::<serde_json::Value>(&body).unwrap());
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    let out = child.wait_with_output().unwrap();
+    let stderr = text(&out.stderr);
+    let status = status.unwrap_or_else(|| panic!("no live status; {stderr}"));
+    assert_eq!(status["can_pause"], false, "{status}");
+    assert!(
+        status["name"].as_str().unwrap().contains("frames"),
+        "{status}"
+    );
+    let tick = tick.unwrap_or_else(|| panic!("no tick; {stderr}"));
+    assert!(tick["frame"].is_u64(), "{tick}");
+    assert_eq!(tick["width"], 640, "{tick}");
+    assert!(
+        tick["stats"]["stages_us"]["vision"].as_f64().unwrap() > 0.0,
+        "{tick}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    drop(stick);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

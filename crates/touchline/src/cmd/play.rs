@@ -3,8 +3,12 @@
 //! serial radio stick. This module is the real-time loop (the only place
 //! that reads the clock); the loop's parts are `runner::pitch`.
 
+use std::io::Write;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{RecvTimeoutError, TrySendError, sync_channel};
 use std::time::{Duration, Instant};
 
@@ -54,6 +58,18 @@ pub struct PlayArgs {
     /// Stop after this many seconds (default: when the input ends).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
+    /// Also serve the web UI (as `touchline serve`): its live view shows
+    /// this loop's frames, detections, robots and decisions; the
+    /// calibration page edits --calibration. The server runs on its own
+    /// thread; ticks the page is too slow for are dropped. Ctrl-C stops.
+    #[arg(long)]
+    pub serve: bool,
+    /// Web UI TCP port (0: any free port; the address is printed).
+    #[arg(long, default_value_t = 8080, requires = "serve")]
+    pub port: u16,
+    /// Web UI address to listen on. The default serves this machine only.
+    #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST), requires = "serve")]
+    pub bind: IpAddr,
 }
 
 struct WallClock(Instant);
@@ -64,6 +80,51 @@ impl Clock for WallClock {
     }
     fn sleep(&mut self, d: Duration) {
         std::thread::sleep(d);
+    }
+}
+
+/// Ticks buffered for the web UI; more are dropped, never waited for.
+const FEED_CAPACITY: usize = 2;
+
+/// Start the web UI on its own thread, playing a live feed; returns once it
+/// listens (or failed to). `stop` is set when the server ends on Ctrl-C.
+fn start_server(
+    args: &PlayArgs,
+    calibration: &vision::Calibration,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<web::LiveFeed> {
+    let app = web::App::new(args.calibration.clone(), calibration.clone());
+    let (feed, source) = web::live_feed(FEED_CAPACITY, format!("pitch: {}", args.camera));
+    app.play(Box::new(source));
+    let addr = SocketAddr::new(args.bind, args.port);
+    let (tx, rx) = std::sync::mpsc::channel::<Result<SocketAddr, String>>();
+    let failed = tx.clone();
+    std::thread::Builder::new()
+        .name("web".into())
+        .spawn(move || {
+            match app.serve(addr, move |bound| {
+                let _ = tx.send(Ok(bound));
+            }) {
+                // Ctrl-C: the server has taken the signal; end the loop.
+                Ok(()) => stop.store(true, Ordering::SeqCst),
+                Err(e) => {
+                    if failed.send(Err(e.to_string())).is_err() {
+                        eprintln!("touchline: web UI stopped: {e}");
+                    }
+                }
+            }
+        })
+        .context("cannot start the web UI thread")?;
+    match rx.recv_timeout(Duration::from_secs(10)) {
+        Ok(Ok(bound)) => {
+            println!(
+                "touchline: serving on http://{bound}/ (calibration page: http://{bound}/calibrate)"
+            );
+            let _ = std::io::stdout().flush();
+            Ok(feed)
+        }
+        Ok(Err(e)) => anyhow::bail!("serving on {addr}: {e}"),
+        Err(_) => anyhow::bail!("serving on {addr}: the web UI did not start"),
     }
 }
 
@@ -119,6 +180,12 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
     };
     let mut pitch =
         runner::pitch::PitchController::new(&calibration, team, side, link, team_config)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let feed = if args.serve {
+        Some(start_server(&args, &calibration, stop.clone())?)
+    } else {
+        None
+    };
 
     // Frames arrive on their own thread (reading a camera blocks); the
     // loop keeps only the newest if it falls behind.
@@ -158,12 +225,14 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
     let mut ended = false;
     while !ended {
         let now = clock.now();
-        if limit.is_some_and(|l| now - started >= l) {
+        if limit.is_some_and(|l| now - started >= l) || stop.load(Ordering::SeqCst) {
             break;
         }
+        let mut seen = None;
         match rx.recv_timeout(TICK) {
             Ok(Ok((rgb, size))) => {
                 pitch.on_frame(size, &rgb, clock.now());
+                seen = Some((rgb, size));
             }
             Ok(Err(e)) => anyhow::bail!("camera {}: {e}", args.camera),
             Err(RecvTimeoutError::Timeout) => {}
@@ -172,7 +241,16 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
         let now = clock.now();
         pitch.poll(now);
         pitch.plan(now);
+        // The web UI gets the frame with this loop's decisions on it; a
+        // full feed drops it (push never blocks).
+        if let (Some(feed), Some((rgb, size))) = (&feed, seen) {
+            if let Some(info) = pitch.tick_info() {
+                let frame = web::Frame::new(size[0], size[1], rgb).ok();
+                feed.push(web::Tick { info, frame });
+            }
+        }
     }
+    drop(feed);
     // Give the last programs a moment to be acked.
     let until = clock.now() + Duration::from_millis(300);
     while clock.now() < until {
