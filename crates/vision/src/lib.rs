@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod ball;
 pub mod calibration;
 pub mod camera;
 pub mod click;
@@ -8,6 +9,7 @@ pub mod colour;
 pub mod detect;
 pub mod frame;
 pub mod lensfit;
+pub mod plate;
 pub mod segment;
 pub mod tracker;
 pub mod types;
@@ -16,6 +18,7 @@ pub use calibration::{Calibration, CalibrationError, ColourName, Geometry, HsvRa
 pub use camera::{CameraModel, Homography};
 pub use detect::{Detector, DetectorParams};
 pub use frame::{RgbFrame, VisionError, load_rgb};
+pub use plate::PlateCandidate;
 pub use segment::{Blob, Smoothing};
 pub use tracker::{Tracker, Velocities};
 pub use types::{BallDetection, Detections, RobotDetection, Role, Team};

@@ -1,0 +1,469 @@
+//! Plates (spec 2.1): a team-colour blob with pink and green marker dots
+//! around it is a robot; role, heading and a confidence from the dots.
+
+use crate::calibration::{ColourName, HsvRange};
+use crate::colour::rgb_to_hsv;
+use crate::detect::{Scene, angle_diff_deg, centroid, dist, screen_angle_deg, wrap_deg};
+use crate::frame::RgbFrame;
+use crate::segment::Blob;
+use crate::types::{RobotDetection, Role, Team};
+
+/// A robot candidate considered by the detector (exposed for diagnostics).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlateCandidate {
+    pub team: Team,
+    pub role: Role,
+    pub centre: Blob,
+    /// Role-coloured dots (three on a whole plate).
+    pub role_dots: Vec<Blob>,
+    /// The odd dot; `None` when it was not seen and its place was inferred.
+    pub odd_dot: Option<Blob>,
+    /// Where the heading was taken from (the odd dot, or its inferred place).
+    pub odd_px: [f64; 2],
+    pub heading_deg: f64,
+    pub confidence: f64,
+}
+
+/// Every plate candidate of the frame, best first: one per team-colour blob
+/// of centre-dot size on the pitch with marker dots around it.
+pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
+    let p = scene.params;
+    let (w, h) = (scene.frame.width(), scene.frame.height());
+    let (s2, max_side) = (scene.s2, scene.max_side());
+    let fg = scene.fg;
+    let blobs = scene.blobs;
+    let pinks: Vec<Blob> = scene
+        .col(ColourName::Pink)
+        .iter()
+        .filter(|b| scene.sized(b, p.marker_area))
+        .copied()
+        .collect();
+    let greens: Vec<Blob> = scene
+        .col(ColourName::Green)
+        .iter()
+        .filter(|b| scene.sized(b, p.marker_area))
+        .copied()
+        .collect();
+    let half = scene.half();
+    let dd = scene.dd();
+    let mut cands = Vec::new();
+    let mut resegmented = 0usize;
+    for team in Team::ALL {
+        let colour = match team {
+            Team::Yellow => ColourName::Yellow,
+            Team::Blue => ColourName::Blue,
+        };
+        for c in scene
+            .col(colour)
+            .iter()
+            .filter(|b| scene.sized(b, p.centre_area))
+        {
+            let cc = centroid(c);
+            if !fg.on_pitch(cc) {
+                continue;
+            }
+            let base = identify(
+                team,
+                c,
+                &pinks,
+                &greens,
+                half,
+                dd,
+                s2,
+                scene.cal.plate.heading_offset_deg,
+            );
+            let mut best = base;
+            // a window with no dot at all is not a plate to rescue
+            let some_dot = pinks
+                .iter()
+                .chain(&greens)
+                .any(|b| (b.cx - cc[0]).abs() <= half && (b.cy - cc[1]).abs() <= half);
+            if p.resegment
+                && some_dot
+                && resegmented < p.max_resegment
+                && best.as_ref().is_none_or(|b| b.confidence < 0.5)
+            {
+                // marker dots merged into one large blob (blur, a white
+                // line under the plate, the plate itself): split them
+                // with stricter thresholds inside the window
+                let win = window_rect(cc, half + 2.0, w, h);
+                let mut win_hsv: Option<Vec<[u16; 3]>> = None;
+                for (colour, list) in [(ColourName::Pink, &pinks), (ColourName::Green, &greens)] {
+                    let big = scene.col(colour).iter().any(|b| {
+                        !scene.sized(b, p.marker_area)
+                            && b.area as f64 > p.marker_area.1 * s2 * 0.5
+                            && intersects(b, win)
+                    }) || scene.col(colour).iter().any(|b| {
+                        (b.width() as f64 > max_side || b.height() as f64 > max_side)
+                            && intersects(b, win)
+                    });
+                    if !big {
+                        continue;
+                    }
+                    let range = scene.cal.colour(colour);
+                    if win_hsv.is_none() {
+                        resegmented += 1;
+                        win_hsv = Some(window_hsv(&scene.frame, win));
+                    }
+                    let hsv = win_hsv.as_deref().unwrap_or(&[]);
+                    for k in 1..=4u16 {
+                        let mut r = range;
+                        r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
+                        r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
+                        let local: Vec<Blob> = local_blobs(hsv, win, r, colour)
+                            .into_iter()
+                            .filter(|b| scene.sized(b, p.marker_area))
+                            .chain(list.iter().copied().filter(|b| !intersects(b, win)))
+                            .collect();
+                        let (pk, gr) = match colour {
+                            ColourName::Pink => (&local, &greens),
+                            _ => (&pinks, &local),
+                        };
+                        if let Some(mut cand) = identify(
+                            team,
+                            c,
+                            pk,
+                            gr,
+                            half,
+                            dd,
+                            s2,
+                            scene.cal.plate.heading_offset_deg,
+                        ) {
+                            // less certain than dots found directly
+                            cand.confidence *= 0.85;
+                            let good = cand.confidence >= 0.6;
+                            if best.as_ref().is_none_or(|b| cand.confidence > b.confidence) {
+                                best = Some(cand);
+                            }
+                            if good {
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some(mut cand) = best {
+                cand.confidence *= clutter_factor(&cand, blobs, half, s2);
+                cands.push(cand);
+            }
+        }
+    }
+    cands.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
+    cands
+}
+
+/// Candidates (best first) to robots: at most one per team and role, a dot
+/// belongs to one plate, plates at least 1.5 dot spacings apart, none below
+/// the confidence floor.
+pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDetection> {
+    let p = scene.params;
+    let fg = scene.fg;
+    let dd = scene.dd();
+    // best first: one robot per (team, role); a dot belongs to one plate
+    let mut robots: Vec<RobotDetection> = Vec::new();
+    let mut used_dots: Vec<[f64; 2]> = Vec::new();
+    let mut accepted_centres: Vec<[f64; 2]> = Vec::new();
+    for cand in cands.iter().filter(|c| c.confidence >= p.min_confidence) {
+        if robots
+            .iter()
+            .any(|r| r.team == cand.team && r.role == cand.role)
+        {
+            continue;
+        }
+        let cc = centroid(&cand.centre);
+        if accepted_centres.iter().any(|&a| dist(a, cc) < 1.5 * dd) {
+            continue;
+        }
+        let dots: Vec<[f64; 2]> = cand
+            .role_dots
+            .iter()
+            .chain(cand.odd_dot.iter())
+            .map(centroid)
+            .collect();
+        if dots
+            .iter()
+            .any(|d| used_dots.iter().any(|u| dist(*u, *d) < 0.5))
+        {
+            continue;
+        }
+        used_dots.extend(dots);
+        accepted_centres.push(cc);
+        robots.push(RobotDetection {
+            team: cand.team,
+            role: cand.role,
+            px: cc,
+            heading_deg: cand.heading_deg,
+            pitch_mm: fg.geometry.px_to_pitch(cc),
+            confidence: cand.confidence,
+        });
+    }
+    robots
+}
+
+/// Plate identification around one team-colour blob: marker dots in the
+/// window, role by majority, heading from the odd dot (or, when it is
+/// missing and three role dots are seen, from the place it must be), and a
+/// confidence from how well the evidence fits a whole plate.
+#[allow(clippy::too_many_arguments)]
+fn identify(
+    team: Team,
+    centre: &Blob,
+    pinks: &[Blob],
+    greens: &[Blob],
+    half: f64,
+    dd: f64,
+    s2: f64,
+    heading_offset_deg: f64,
+) -> Option<PlateCandidate> {
+    let cc = centroid(centre);
+    let near = |b: &&Blob| {
+        let (dx, dy) = (b.cx - cc[0], b.cy - cc[1]);
+        let d = (dx * dx + dy * dy).sqrt();
+        dx.abs() <= half && dy.abs() <= half && d >= 0.4 * dd && d <= 1.9 * dd
+    };
+    let pk: Vec<Blob> = pinks.iter().filter(near).copied().collect();
+    let gr: Vec<Blob> = greens.iter().filter(near).copied().collect();
+    if pk.is_empty() && gr.is_empty() {
+        return None;
+    }
+    let area = |v: &[Blob]| v.iter().map(|b| b.area as f64).sum::<f64>();
+    let role = match pk.len().cmp(&gr.len()) {
+        std::cmp::Ordering::Greater => Role::Pink,
+        std::cmp::Ordering::Less => Role::Green,
+        std::cmp::Ordering::Equal => {
+            if pk.len() < 2 {
+                // one dot of each: no way to tell which is the odd one
+                return None;
+            }
+            if area(&pk) >= area(&gr) {
+                Role::Pink
+            } else {
+                Role::Green
+            }
+        }
+    };
+    let (mut same, mut other) = match role {
+        Role::Pink => (pk, gr),
+        Role::Green => (gr, pk),
+    };
+    // closest to the expected dot distance first
+    let fit = |b: &Blob| (dist(centroid(b), cc) - dd).abs();
+    same.sort_by(|a, b| fit(a).total_cmp(&fit(b)));
+    other.sort_by(|a, b| fit(a).total_cmp(&fit(b)));
+    let extra = same.len().saturating_sub(3) + other.len().saturating_sub(1);
+    same.truncate(3);
+    other.truncate(1);
+    let odd_dot = other.first().copied();
+    let odd_px = match odd_dot {
+        Some(b) => centroid(&b),
+        None => {
+            if same.len() < 3 {
+                return None;
+            }
+            // the two dots furthest apart are diagonal; the third is
+            // opposite the missing odd dot
+            let pairs = [(0, 1, 2), (0, 2, 1), (1, 2, 0)];
+            let (_, _, k) = pairs
+                .into_iter()
+                .max_by(|a, b| {
+                    dist(centroid(&same[a.0]), centroid(&same[a.1]))
+                        .total_cmp(&dist(centroid(&same[b.0]), centroid(&same[b.1])))
+                })
+                .unwrap();
+            let o = centroid(&same[k]);
+            [2.0 * cc[0] - o[0], 2.0 * cc[1] - o[1]]
+        }
+    };
+    let heading_deg = wrap_deg(screen_angle_deg(odd_px, cc) + heading_offset_deg);
+
+    // confidence
+    let mut conf: f64 = match (same.len(), odd_dot.is_some()) {
+        (3, true) => 1.0,
+        (2, true) => 0.6,
+        // heading from the odd dot's inferred place: a hint only (the
+        // corner dots are not a regular square)
+        (3, false) => 0.25,
+        (1, true) => 0.35,
+        _ => 0.3,
+    };
+    conf *= 0.7f64.powi(extra as i32);
+    // dot distances near the expected one
+    let all: Vec<[f64; 2]> = same
+        .iter()
+        .map(centroid)
+        .chain(odd_dot.iter().map(centroid))
+        .collect();
+    let dev = all
+        .iter()
+        .map(|d| (dist(*d, cc) / dd - 1.0).abs())
+        .sum::<f64>()
+        / all.len() as f64;
+    conf *= (-(dev / 0.35).powi(2)).exp().max(0.2);
+    // role dots at about 90, 180, 270 degrees from the odd dot
+    let a_odd = screen_angle_deg(cc, odd_px);
+    let mut worst = 0.0f64;
+    for d in &same {
+        let a = screen_angle_deg(cc, centroid(d));
+        let rel = angle_diff_deg(a, a_odd);
+        let err = (rel - 90.0).abs().min((rel - 180.0).abs());
+        worst = worst.max(err);
+    }
+    if odd_dot.is_some() {
+        conf *= (1.0 - (worst - 25.0).max(0.0) / 60.0).clamp(0.3, 1.0);
+    }
+    // centre dot size: a 50 mm dot is about 10 px across at 640 x 480
+    let expected_area = 70.0 * s2;
+    let r = centre.area as f64 / expected_area;
+    conf *= (r.min(1.0 / r) * 2.0).clamp(0.4, 1.0);
+    Some(PlateCandidate {
+        team,
+        role,
+        centre: *centre,
+        role_dots: same,
+        odd_dot,
+        odd_px,
+        heading_deg,
+        confidence: conf.clamp(0.0, 1.0),
+    })
+}
+
+/// Evidence against a plate beyond its own dots: stray blobs of any colour
+/// in its window (noise, fringes, another object), and tiny markers (noise
+/// specks rather than 45 mm dots, which are about 60 px at 640 x 480).
+fn clutter_factor(cand: &PlateCandidate, blobs: &[Vec<Blob>; 5], half: f64, s2: f64) -> f64 {
+    let cc = centroid(&cand.centre);
+    let own: Vec<&Blob> = std::iter::once(&cand.centre)
+        .chain(cand.role_dots.iter())
+        .chain(cand.odd_dot.iter())
+        .collect();
+    let overlaps = |a: &Blob, b: &Blob| {
+        a.x_max + 1 >= b.x_min
+            && b.x_max + 1 >= a.x_min
+            && a.y_max + 1 >= b.y_min
+            && b.y_max + 1 >= a.y_min
+    };
+    let stray = blobs
+        .iter()
+        .flatten()
+        .filter(|b| b.area as f64 >= 8.0 * s2)
+        .filter(|b| (b.cx - cc[0]).abs() <= half && (b.cy - cc[1]).abs() <= half)
+        .filter(|b| !own.iter().any(|o| overlaps(o, b)))
+        .count();
+    let smallest = cand
+        .role_dots
+        .iter()
+        .chain(cand.odd_dot.iter())
+        .map(|b| b.area as f64)
+        .fold(f64::INFINITY, f64::min);
+    let size = if smallest.is_finite() {
+        (smallest / (20.0 * s2)).clamp(0.3, 1.0)
+    } else {
+        1.0
+    };
+    0.9f64.powi(stray.min(10) as i32) * size
+}
+
+/// Inclusive pixel rectangle `(x0, y0, x1, y1)` of a square window.
+fn window_rect(c: [f64; 2], half: f64, w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let x0 = (c[0] - half).floor().max(0.0) as usize;
+    let y0 = (c[1] - half).floor().max(0.0) as usize;
+    let x1 = ((c[0] + half).ceil().max(0.0) as usize).min(w - 1);
+    let y1 = ((c[1] + half).ceil().max(0.0) as usize).min(h - 1);
+    (x0, y0, x1, y1)
+}
+
+fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool {
+    (b.x_max as usize) >= x0
+        && (b.x_min as usize) <= x1
+        && (b.y_max as usize) >= y0
+        && (b.y_min as usize) <= y1
+}
+
+/// HSV of the 3 x 3 binomial-smoothed pixels of a small rectangle, row by
+/// row (computed directly, no lookup table), for re-segmenting a plate's
+/// window at several thresholds.
+fn window_hsv(
+    frame: &RgbFrame<'_>,
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+) -> Vec<[u16; 3]> {
+    let (w, h) = (frame.width(), frame.height());
+    let data = frame.data();
+    let px = |x: usize, y: usize, ch: usize| data[(y * w + x) * 3 + ch] as u32;
+    let mut out = Vec::with_capacity((x1 + 1 - x0) * (y1 + 1 - y0));
+    for y in y0..=y1 {
+        let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for x in x0..=x1 {
+            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let mut rgb = [0u8; 3];
+            for (ch, o) in rgb.iter_mut().enumerate() {
+                let row = |yy: usize| px(xa, yy, ch) + 2 * px(x, yy, ch) + px(xb, yy, ch);
+                *o = ((row(ya) + 2 * row(y) + row(yb) + 8) >> 4) as u8;
+            }
+            out.push(rgb_to_hsv(rgb[0], rgb[1], rgb[2]));
+        }
+    }
+    out
+}
+
+/// Blobs of one colour range in a rectangle whose HSV is `hsv` (from
+/// [`window_hsv`]), joined 8-connected by flood fill.
+fn local_blobs(
+    hsv: &[[u16; 3]],
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    range: HsvRange,
+    colour: ColourName,
+) -> Vec<Blob> {
+    let (rw, rh) = (x1 + 1 - x0, y1 + 1 - y0);
+    if hsv.len() != rw * rh {
+        return Vec::new();
+    }
+    let mut mask: Vec<bool> = hsv
+        .iter()
+        .map(|&[h, s, v]| range.contains(h, s, v))
+        .collect();
+    let mut blobs = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..mask.len() {
+        if !mask[start] {
+            continue;
+        }
+        mask[start] = false;
+        stack.push(start);
+        let (mut area, mut sx, mut sy) = (0u32, 0usize, 0usize);
+        let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
+        while let Some(i) = stack.pop() {
+            let (lx, ly) = (i % rw, i / rw);
+            area += 1;
+            sx += lx;
+            sy += ly;
+            bx0 = bx0.min(lx);
+            by0 = by0.min(ly);
+            bx1 = bx1.max(lx);
+            by1 = by1.max(ly);
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (nx, ny) = (lx as i64 + dx, ly as i64 + dy);
+                    if nx >= 0 && ny >= 0 && (nx as usize) < rw && (ny as usize) < rh {
+                        let j = ny as usize * rw + nx as usize;
+                        if mask[j] {
+                            mask[j] = false;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        blobs.push(Blob {
+            colour,
+            area,
+            cx: x0 as f64 + sx as f64 / area as f64,
+            cy: y0 as f64 + sy as f64 / area as f64,
+            x_min: (x0 + bx0) as u16,
+            y_min: (y0 + by0) as u16,
+            x_max: (x0 + bx1) as u16,
+            y_max: (y0 + by1) as u16,
+        });
+    }
+    blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
+    blobs
+}
