@@ -227,6 +227,7 @@ impl Scene<'_> {
             && (b.width() as f64) <= max_side
             && (b.height() as f64) <= max_side
             && b.fill() >= 0.3
+            && !b.clipped
     }
 }
 

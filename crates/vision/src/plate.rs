@@ -462,6 +462,7 @@ fn local_blobs(
             y_min: (y0 + by0) as u16,
             x_max: (x0 + bx1) as u16,
             y_max: (y0 + by1) as u16,
+            clipped: false,
         });
     }
     blobs.sort_by_key(|b| std::cmp::Reverse(b.area));

@@ -41,6 +41,10 @@ pub struct Blob {
     pub y_min: u16,
     pub x_max: u16,
     pub y_max: u16,
+    /// The blob reaches the edge of the region that was classified at full
+    /// resolution (coarse-to-fine segmentation), so it may be part of a
+    /// larger one: never a dot or a ball.
+    pub clipped: bool,
 }
 
 impl Blob {
@@ -267,6 +271,7 @@ impl Segmenter {
                     y_min: a.y_min,
                     x_max: a.x_max,
                     y_max: a.y_max,
+                    clipped: false,
                 });
             }
         }
