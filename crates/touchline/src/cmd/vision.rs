@@ -14,8 +14,9 @@ use vision::{Calibration, Detector, RgbFrame};
 #[derive(Subcommand)]
 pub enum VisionCmd {
     /// Detect robots and ball in image files (PNG, JPEG). Prints one JSON
-    /// object per image per line; an unreadable image gives a line with an
-    /// "error" field and exit code 1 after all images.
+    /// object per image per line; an unreadable image (missing, truncated,
+    /// corrupt) gives a line with an "error" field and exit code 1 after all
+    /// images.
     Detect(DetectArgs),
 }
 
