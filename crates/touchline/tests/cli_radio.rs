@@ -9,7 +9,7 @@ mod fake_stick;
 
 use std::process::{Command, Output};
 
-use fake_stick::{FakeStick, FirmwareRobot, StickBehaviour};
+use fake_stick::{FakeStick, FirmwareRobot, RecordingRobot, StickBehaviour};
 use protocol::{DataRepr, DeviceId};
 
 fn touchline(args: &[&str]) -> Output {
@@ -193,9 +193,13 @@ fn send_without_a_robot_gives_up_with_the_resend_count() {
     assert!(err.contains("resends of 1c"), "{err}");
 }
 
-#[test]
-fn listen_prints_decoded_traffic() {
+/// The traffic `listen_*` tests play: a debug message from robot 2, a
+/// program for robot 1, an ack, a line with a bad checksum and a data
+/// message from robot 1; and the acks the computer owes for it (the two
+/// robot messages', in order).
+fn listen_traffic() -> (Vec<u8>, Vec<u8>) {
     let mut greeting = Vec::new();
+    let mut acks = Vec::new();
     let mut line = [0u8; 64];
     let debug = DataRepr {
         target: DeviceId::DEBUG,
@@ -204,6 +208,7 @@ fn listen_prints_decoded_traffic() {
     };
     let n = debug.emit(&mut line).unwrap();
     greeting.extend_from_slice(&line[..n]);
+    acks.extend_from_slice(&debug.ack().to_bytes());
     let program = DataRepr {
         target: DeviceId::ROBOT_1,
         source: DeviceId::COMPUTER,
@@ -212,7 +217,22 @@ fn listen_prints_decoded_traffic() {
     let n = program.emit(&mut line).unwrap();
     greeting.extend_from_slice(&line[..n]);
     greeting.extend_from_slice(b"c$La\r\n2cXXXX\r\n");
-    let (robot, _) = FirmwareRobot::new(DeviceId::ROBOT_2);
+    let data = DataRepr {
+        target: DeviceId::COMPUTER,
+        source: DeviceId::ROBOT_1,
+        payload: &[0x01, 0x02],
+    };
+    let n = data.emit(&mut line).unwrap();
+    greeting.extend_from_slice(&line[..n]);
+    acks.extend_from_slice(&data.ack().to_bytes());
+    (greeting, acks)
+}
+
+/// Run `radio listen` (plus `extra` arguments) against a stick that plays
+/// [`listen_traffic`]; its JSON lines and the bytes it sent the radio.
+fn listen_to_traffic(extra: &[&str], want_sent: usize) -> (Vec<serde_json::Value>, Vec<u8>) {
+    let (greeting, _) = listen_traffic();
+    let (robot, sent) = RecordingRobot::new();
     let behaviour = StickBehaviour {
         data_mode: true,
         greeting,
@@ -220,23 +240,59 @@ fn listen_prints_decoded_traffic() {
     };
     let stick = FakeStick::start(behaviour, robot);
     let port = stick.path.to_string_lossy().into_owned();
-    let out = touchline(&["radio", "listen", "--port", &port, "--for-ms", "1500"]);
+    let mut args = vec!["radio", "listen", "--port", &port, "--for-ms", "1500"];
+    args.extend_from_slice(extra);
+    let out = touchline(&args);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let lines: Vec<serde_json::Value> = text(&out.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(lines.len(), 4, "{lines:?}");
+    // What the binary wrote is in the pty until the stick thread reads it.
+    let t = std::time::Instant::now();
+    while sent.lock().unwrap().len() < want_sent && t.elapsed().as_secs() < 5 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    drop(stick);
+    let sent = sent.lock().unwrap().clone();
+    (lines, sent)
+}
+
+#[test]
+fn listen_prints_decoded_traffic_and_acks_robot_messages() {
+    let (_, acks) = listen_traffic();
+    let (lines, sent) = listen_to_traffic(&[], acks.len());
+    assert_eq!(lines.len(), 5, "{lines:?}");
     assert_eq!(lines[0]["kind"], "data");
     assert_eq!(lines[0]["target"], "d");
     assert_eq!(lines[0]["source"], "2");
     assert_eq!(lines[0]["text"], "hello");
+    assert_eq!(lines[0]["acked"], true);
     assert_eq!(lines[1]["program"], "spin 900");
     assert_eq!(lines[1]["data_hex"], "038403");
+    assert!(lines[1].get("acked").is_none(), "{:?}", lines[1]);
     assert_eq!(lines[2]["kind"], "ack");
     assert_eq!(lines[2]["checksum"], "La");
     assert_eq!(lines[3]["kind"], "malformed");
     assert!(lines[3]["error"].as_str().unwrap().contains("checksum"));
+    assert_eq!(lines[4]["target"], "c");
+    assert_eq!(lines[4]["source"], "1");
+    assert_eq!(lines[4]["data_hex"], "0102");
+    assert_eq!(lines[4]["acked"], true);
+    // The two robot messages acked (`2$..`, `1$..`), nothing else sent: not
+    // the program (robot 1's to ack), the ack or the malformed line.
+    assert!(acks.starts_with(b"2$") && acks[6..].starts_with(b"1$"));
+    assert_eq!(text(&sent), text(&acks));
+}
+
+#[test]
+fn listen_no_ack_sends_nothing() {
+    let (lines, sent) = listen_to_traffic(&["--no-ack"], 1);
+    assert_eq!(lines.len(), 5, "{lines:?}");
+    assert_eq!(lines[0]["acked"], false);
+    assert_eq!(lines[4]["acked"], false);
+    assert!(sent.is_empty(), "sent {:?}", text(&sent));
 }
 
 #[test]

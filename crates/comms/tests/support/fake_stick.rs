@@ -63,6 +63,30 @@ impl Robot for AckRobot {
     }
 }
 
+/// Records every byte the computer sends over the radio and answers
+/// nothing (to check what a listener writes back, e.g. its acks).
+pub struct RecordingRobot {
+    pub bytes: Arc<Mutex<Vec<u8>>>,
+}
+
+impl RecordingRobot {
+    pub fn new() -> (Self, Arc<Mutex<Vec<u8>>>) {
+        let bytes = Arc::new(Mutex::new(Vec::new()));
+        (
+            RecordingRobot {
+                bytes: bytes.clone(),
+            },
+            bytes,
+        )
+    }
+}
+
+impl Robot for RecordingRobot {
+    fn on_byte(&mut self, byte: u8, _now_ms: u32, _out: &mut Vec<u8>) {
+        self.bytes.lock().unwrap().push(byte);
+    }
+}
+
 /// What a [`FirmwareRobot`] did, shared with the test.
 #[derive(Clone, Debug, Default)]
 pub struct FirmwareLog {

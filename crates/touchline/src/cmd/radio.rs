@@ -13,7 +13,7 @@ use comms::{
     Clock, CommsConfig, CommsEvent, CommsManager, Link, SerialConfig, SerialLink, StickConfig,
     setup_stick,
 };
-use protocol::{AddressFilter, DeviceId, Kind, Program, Receiver};
+use protocol::{AckRepr, AddressFilter, DeviceId, Kind, Program, Receiver};
 
 use super::bytecode::{assemble, disassemble};
 use super::packet::to_hex;
@@ -87,12 +87,17 @@ pub enum RadioCmd {
         resend_max_ms: u64,
     },
     /// Print the decoded radio traffic as it arrives, one JSON object a line.
+    /// Each valid robot-to-computer message (targets c, d, e) is acked, as
+    /// the computer's side of the protocol does (its line has "acked": true).
     Listen {
         #[command(flatten)]
         port: PortArgs,
         /// Stop after this many ms (default: run until interrupted).
         #[arg(long)]
         for_ms: Option<u64>,
+        /// Listen passively: send no acks (the robots will resend).
+        #[arg(long)]
+        no_ack: bool,
     },
 }
 
@@ -157,7 +162,11 @@ pub fn run(cmd: RadioCmd) -> anyhow::Result<ExitCode> {
                 (resend_min_ms, resend_max_ms),
             );
         }
-        RadioCmd::Listen { port, for_ms } => listen(&mut clock, port, for_ms)?,
+        RadioCmd::Listen {
+            port,
+            for_ms,
+            no_ack,
+        } => listen(&mut clock, port, for_ms, !no_ack)?,
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -257,7 +266,25 @@ fn send(
     }
 }
 
-fn listen(clock: &mut WallClock, port: PortArgs, for_ms: Option<u64>) -> anyhow::Result<()> {
+/// The ack for a valid robot-to-computer data frame (target `c`, `d` or `e`,
+/// source a robot), which the computer must send back; `None` for anything
+/// else (acks are never acked, frames for a robot are the robot's to ack).
+fn robot_message_ack(p: &protocol::Packet<&[u8]>) -> Option<AckRepr> {
+    let to_computer = p.target().is_some_and(DeviceId::is_computer);
+    let from_robot = p.source().is_some_and(|s| !s.is_computer());
+    if to_computer && from_robot {
+        AckRepr::for_packet(p)
+    } else {
+        None
+    }
+}
+
+fn listen(
+    clock: &mut WallClock,
+    port: PortArgs,
+    for_ms: Option<u64>,
+    ack: bool,
+) -> anyhow::Result<()> {
     let mut link = port.open(clock.now())?;
     let mut rx: Receiver<255> = Receiver::new(AddressFilter::any());
     let end = for_ms.map(|ms| clock.now() + Duration::from_millis(ms));
@@ -293,7 +320,24 @@ fn listen(clock: &mut WallClock, port: PortArgs, for_ms: Option<u64>) -> anyhow:
             };
             let t_ms = now.as_secs_f64() * 1000.0;
             let json = match result {
-                Ok(p) => frame_json(&p, t_ms),
+                Ok(p) => {
+                    let mut v = frame_json(&p, t_ms);
+                    if let Some(a) = robot_message_ack(&p) {
+                        let acked = ack
+                            && match link.write(&a.to_bytes(), now) {
+                                Ok(()) => true,
+                                Err(e) => {
+                                    eprintln!(
+                                        "could not ack the message from robot {}: {e}",
+                                        a.target
+                                    );
+                                    false
+                                }
+                            };
+                        v["acked"] = acked.into();
+                    }
+                    v
+                }
                 Err(e) => serde_json::json!({
                     "t_ms": round1(t_ms),
                     "kind": "malformed",
