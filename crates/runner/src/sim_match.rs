@@ -246,7 +246,8 @@ impl Match {
         let teams = [make(Team::Yellow, &sim, 0)?, make(Team::Blue, &sim, 1)?];
         let pending_events = sim.take_events();
         let sub_us = (sim.physics().control_dt() as f64 * 1e6).round().max(1.0) as u64;
-        let end_us = config.duration.as_micros() as u64;
+        // The whole duration, on the control grid: the clock runs to it.
+        let end_us = (config.duration.as_micros() as u64).div_ceil(sub_us) * sub_us;
         Ok(Match {
             config,
             sim,
@@ -348,6 +349,13 @@ impl Match {
             let now_us = self.sim.now().as_micros() as u64;
             let target = frame_us.min(self.next_poll_us).min(plan_us).max(now_us);
             if target >= self.end_us || self.sim.finished() {
+                // Nothing left to do before the end: run the clock to the
+                // whole duration (the last sub-steps, the final whistle),
+                // not stop at the last event before it.
+                if !self.sim.finished() && now_us < self.end_us {
+                    self.sim.step(Duration::from_micros(self.end_us - now_us));
+                    self.handle_sim_events();
+                }
                 self.finish();
                 return None;
             }
@@ -613,5 +621,35 @@ impl Match {
                 ("blue".to_string(), planner_counts(&self.teams[1])),
             ]),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn play(duration: Duration) -> (Match, MatchSummary) {
+        let mut game = Match::new(MatchConfig {
+            duration,
+            ..MatchConfig::default()
+        })
+        .expect("valid config");
+        let summary = game.run(|_, _| {});
+        (game, summary)
+    }
+
+    #[test]
+    fn the_clock_runs_to_the_whole_duration() {
+        // 2 ms control grid: 0.5 s is on it; the last frame is at 0.4667 s
+        // and the last poll at 0.496 s, yet the clock reaches 0.5 s and the
+        // simulator blows the final whistle.
+        let (game, s) = play(Duration::from_millis(500));
+        assert_eq!(s.sim_seconds, 0.5);
+        assert_eq!(game.now(), Duration::from_millis(500));
+        assert!(game.sim().finished(), "no final whistle");
+        assert_eq!(s.frames, 15, "no frame at the end time itself");
+        // off the grid: up to the next grid point, never short of it
+        let (_, s) = play(Duration::from_micros(300_100));
+        assert_eq!(s.sim_seconds, 0.302);
     }
 }

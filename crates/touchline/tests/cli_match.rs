@@ -36,10 +36,8 @@ fn match_json_has_the_promised_fields() {
         v["score"]["yellow"].is_u64() && v["score"]["blue"].is_u64(),
         "{v}"
     );
-    assert!(
-        (v["sim_seconds"].as_f64().unwrap() - 2.0).abs() < 0.05,
-        "{v}"
-    );
+    // the clock runs to the whole duration, not to the last 2 ms step before it
+    assert_eq!(v["sim_seconds"].as_f64(), Some(2.0), "{v}");
     assert!(v["wall_seconds"].as_f64().unwrap() > 0.0);
     assert_eq!(v["frames"], 60);
     assert!(v["vision"]["median_us"].as_f64().unwrap() > 0.0);
