@@ -6,14 +6,22 @@
 
 use std::time::Duration;
 
-/// Why a link could not carry bytes.
+/// Why a link could not carry bytes. The message includes the underlying
+/// error's text, so `source()` does not also return it (an error chain
+/// printer would print it twice).
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     /// The device is gone (unplugged, closed); a reconnecting link may come back.
     #[error("link disconnected: {0}")]
     Disconnected(String),
     #[error("link i/o error: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
+}
+
+impl From<std::io::Error> for LinkError {
+    fn from(e: std::io::Error) -> Self {
+        LinkError::Io(e)
+    }
 }
 
 /// A bidirectional byte pipe to the radio.

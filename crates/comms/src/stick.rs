@@ -106,12 +106,10 @@ pub enum SetupError {
     },
     #[error("radio stick answered {command} with {reply:?} instead of OK")]
     Refused { command: String, reply: String },
-    #[error("radio link failed at {command}: {source}")]
-    Link {
-        command: String,
-        #[source]
-        source: LinkError,
-    },
+    /// The link's text is in the message, so it is not also the `source()`
+    /// (a chain printer would repeat it).
+    #[error("radio link failed at {command}: {error}")]
+    Link { command: String, error: LinkError },
 }
 
 impl SetupError {
@@ -195,9 +193,9 @@ impl StickSetup {
         }
         self.heard.clear();
         self.line.clear();
-        link.write(&bytes, now).map_err(|source| SetupError::Link {
+        link.write(&bytes, now).map_err(|error| SetupError::Link {
             command: shown(&command),
-            source,
+            error,
         })?;
         self.state = State::Awaiting {
             step,
@@ -226,13 +224,10 @@ impl StickSetup {
                 State::Silence { until } => {
                     // Discard whatever the stick passes on meanwhile.
                     let mut buf = [0u8; 256];
-                    while link
-                        .read(&mut buf, now)
-                        .map_err(|source| SetupError::Link {
-                            command: shown(&self.commands[0]),
-                            source,
-                        })?
-                        > 0
+                    while link.read(&mut buf, now).map_err(|error| SetupError::Link {
+                        command: shown(&self.commands[0]),
+                        error,
+                    })? > 0
                     {}
                     if now < until {
                         return Ok(Progress::Pending { next: until });
@@ -244,12 +239,10 @@ impl StickSetup {
                     let mut buf = [0u8; 64];
                     let mut ok = false;
                     'read: loop {
-                        let n = link
-                            .read(&mut buf, now)
-                            .map_err(|source| SetupError::Link {
-                                command: command.clone(),
-                                source,
-                            })?;
+                        let n = link.read(&mut buf, now).map_err(|error| SetupError::Link {
+                            command: command.clone(),
+                            error,
+                        })?;
                         if n == 0 {
                             break;
                         }
@@ -514,5 +507,30 @@ mod tests {
         let mut cfg = StickConfig::new(60);
         cfg.guard = String::new();
         assert!(StickSetup::new(cfg).is_err());
+    }
+
+    /// What the link said appears once in a printed error chain: in the
+    /// message, not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn link_errors_say_the_os_error_once() {
+        use std::error::Error as _;
+        let os = std::io::Error::from(std::io::ErrorKind::TimedOut);
+        let os_text = os.to_string();
+        let e = SetupError::Link {
+            command: "ATDN".into(),
+            error: LinkError::from(os),
+        };
+        assert_eq!(
+            e.to_string(),
+            format!("radio link failed at ATDN: link i/o error: {os_text}")
+        );
+        // the whole chain, as an error printer walks it
+        let mut chain = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            chain = format!("{chain}: {c}");
+            cause = c.source();
+        }
+        assert_eq!(chain.matches(&os_text).count(), 1, "{chain}");
     }
 }

@@ -77,8 +77,79 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_text(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes joined by ": ", as `{:#}` prints them, but
+/// without a cause whose text is already in the message: many error types
+/// print their source in their own message and also return it from
+/// `source()`, which `{:#}` prints twice ("cannot read X: No such file or
+/// directory (os error 2): No such file or directory (os error 2)").
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if s.is_empty() || text.contains(&s) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&s);
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_text;
+    use anyhow::Context;
+
+    /// An error that prints its source and also returns it.
+    #[derive(Debug)]
+    struct Read {
+        path: String,
+        source: std::io::Error,
+    }
+
+    impl std::fmt::Display for Read {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "cannot read {}: {}", self.path, self.source)
+        }
+    }
+
+    impl std::error::Error for Read {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.source)
+        }
+    }
+
+    fn not_found() -> std::io::Error {
+        std::io::Error::from(std::io::ErrorKind::NotFound)
+    }
+
+    #[test]
+    fn each_cause_is_printed_once() {
+        let os = not_found().to_string();
+        let e = anyhow::Error::new(Read {
+            path: "x.toml".into(),
+            source: not_found(),
+        });
+        assert_eq!(format!("{e:#}"), format!("cannot read x.toml: {os}: {os}"));
+        assert_eq!(error_text(&e), format!("cannot read x.toml: {os}"));
+        let e = e.context("calibration");
+        assert_eq!(
+            error_text(&e),
+            format!("calibration: cannot read x.toml: {os}")
+        );
+        // causes that add something are all kept, in order
+        let e: anyhow::Error = Err::<(), _>(not_found())
+            .context("opening a")
+            .context("loading b")
+            .unwrap_err();
+        assert_eq!(error_text(&e), format!("loading b: opening a: {os}"));
     }
 }

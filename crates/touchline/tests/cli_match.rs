@@ -102,11 +102,26 @@ fn match_refuses_bad_arguments() {
         "/nonexistent/dir/r.jsonl",
     ]);
     assert!(!out.status.success());
-    assert!(
-        text(&out.stderr).contains("replay"),
-        "{}",
-        text(&out.stderr)
-    );
+    let e = text(&out.stderr);
+    assert!(e.contains("replay"), "{e}");
+    assert_eq!(e.matches("(os error").count(), 1, "{e}");
+}
+
+#[test]
+fn serve_replay_of_a_missing_file_says_the_os_error_once() {
+    let dir = tmp("serve-missing");
+    let missing = dir.join("nothing.jsonl");
+    let out = touchline(&["serve", "--replay", missing.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(e.contains("nothing.jsonl"), "{e}");
+    assert_eq!(e.matches("(os error").count(), 1, "{e}");
+    // a replay that is a directory
+    let out = touchline(&["serve", "--replay", dir.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert_eq!(e.matches("(os error").count(), 1, "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -254,6 +269,22 @@ fn play_errors_are_clear() {
         "{e}"
     );
     assert!(!e.contains("panicked"), "{e}");
+    // no such calibration: named, the OS error said once
+    let out = touchline(&[
+        "play",
+        "--camera",
+        f,
+        "--radio",
+        "/dev/nonexistent-stick",
+        "--team",
+        "blue",
+        "--calibration",
+        dir.join("nope.toml").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(e.contains("nope.toml"), "{e}");
+    assert_eq!(e.matches("(os error").count(), 1, "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -158,7 +158,19 @@ fn send_refuses_bad_input_clearly() {
         "spin 900",
     ]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("/nonexistent/stick"));
+    let e = text(&out.stderr);
+    assert!(e.contains("/nonexistent/stick"), "{e}");
+    assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+    for sub in [&["listen"][..], &["setup", "--channel", "67"][..]] {
+        let mut args = vec!["radio"];
+        args.extend_from_slice(sub);
+        args.extend_from_slice(&["--port", "/nonexistent/stick"]);
+        let out = touchline(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let e = text(&out.stderr);
+        assert!(e.contains("/nonexistent/stick"), "{e}");
+        assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+    }
 }
 
 #[test]

@@ -91,5 +91,13 @@ fn bad_render_arguments_are_clear_errors() {
     assert!(!out.status.success());
     assert!(se.contains("not a directory"), "{se}");
     assert!(!se.contains("panicked"), "{se}");
+    // a directory that cannot be created (its parent is a file): the OS
+    // error said once
+    let (out, _, se) = run(bin()
+        .args(["sim", "render", "--frames", "1", "--out"])
+        .arg(d.join("sub")));
+    assert!(!out.status.success());
+    assert!(se.contains("cannot create output directory"), "{se}");
+    assert_eq!(se.matches("(os error").count(), 1, "{se}");
     let _ = std::fs::remove_file(&d);
 }

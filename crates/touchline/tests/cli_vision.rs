@@ -242,3 +242,59 @@ fn calibrate_colours_keeps_other_keys_and_refuses_bad_clicks() {
     assert!(vision::Calibration::load(&fresh).is_ok());
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// `stderr` names `what` and carries one OS error text, not the same one
+/// repeated by an error chain.
+fn os_error_once(stderr: &str, what: &str) {
+    assert!(stderr.contains(what), "{stderr}");
+    assert_eq!(stderr.matches("(os error").count(), 1, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn path_errors_say_the_os_error_once() {
+    let d = tmpdir("paths");
+    let cal = d.join("cal.toml");
+    std::fs::write(&cal, "").unwrap();
+    let pitch1 = frames().join("pitch1.png");
+    // a calibration that is a directory
+    let (out, so, se) = run(bin()
+        .args(["vision", "detect", "--calibration"])
+        .arg(&d)
+        .arg(&pitch1));
+    assert!(!out.status.success() && so.is_empty(), "{so}");
+    os_error_once(&se, "Is a directory");
+    let (out, _, se) = run(bin()
+        .args(["calibrate", "colours", "--calibration"])
+        .arg(&d)
+        .arg("--image")
+        .arg(&pitch1)
+        .args(["--click", "red=450,355"]));
+    assert!(!out.status.success());
+    os_error_once(&se, "Is a directory");
+    let (out, _, se) = run(bin()
+        .args(["calibrate", "camera", "--calibration"])
+        .arg(&d)
+        .arg(frames().join("../chessboards/1000_9x6.png")));
+    assert!(!out.status.success());
+    os_error_once(&se, "Is a directory");
+    // a missing image, and a calibration in a missing directory
+    let (out, _, se) = run(bin()
+        .args(["calibrate", "colours", "--calibration"])
+        .arg(&cal)
+        .arg("--image")
+        .arg(d.join("missing.png"))
+        .args(["--click", "red=450,355"]));
+    assert!(!out.status.success());
+    os_error_once(&se, "missing.png");
+    let nowhere = d.join("cal.toml/cal.toml");
+    let (out, _, se) = run(bin()
+        .args(["calibrate", "colours", "--calibration"])
+        .arg(&nowhere)
+        .arg("--image")
+        .arg(&pitch1)
+        .args(["--click", "red=450,355"]));
+    assert!(!out.status.success());
+    os_error_once(&se, "cal.toml/cal.toml");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -108,6 +108,7 @@ fn start_server(
                 // Ctrl-C: the server has taken the signal; end the loop.
                 Ok(()) => stop.store(true, Ordering::SeqCst),
                 Err(e) => {
+                    let e = super::serve::serve_error(addr, e);
                     if failed.send(Err(e.to_string())).is_err() {
                         eprintln!("touchline: web UI stopped: {e}");
                     }
@@ -123,7 +124,7 @@ fn start_server(
             let _ = std::io::stdout().flush();
             Ok(feed)
         }
-        Ok(Err(e)) => anyhow::bail!("serving on {addr}: {e}"),
+        Ok(Err(e)) => anyhow::bail!("{e}"),
         Err(_) => anyhow::bail!("serving on {addr}: the web UI did not start"),
     }
 }
@@ -142,8 +143,8 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
         Some(d) => Some(Duration::from_secs_f64(d)),
         None => None,
     };
-    let calibration = vision::Calibration::load(&args.calibration)
-        .with_context(|| format!("calibration {}", args.calibration.display()))?;
+    // its errors name the file
+    let calibration = vision::Calibration::load(&args.calibration)?;
     let team = match args.team {
         TeamArg::Yellow => vision::Team::Yellow,
         TeamArg::Blue => vision::Team::Blue,

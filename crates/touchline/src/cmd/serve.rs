@@ -6,7 +6,6 @@ use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::Args;
 
 #[derive(Args)]
@@ -89,8 +88,17 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         );
         let _ = std::io::stdout().flush();
     })
-    .with_context(|| format!("serving on {addr}"))?;
+    .map_err(|e| serve_error(addr, e))?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// What went wrong serving on `addr`, each part said once: a bind error
+/// already names the address and the OS error.
+pub(crate) fn serve_error(addr: SocketAddr, e: web::WebError) -> anyhow::Error {
+    match e {
+        web::WebError::Bind { .. } => anyhow::anyhow!("{e}"),
+        e => anyhow::anyhow!("serving on {addr}: {e}"),
+    }
 }
 
 /// A live simulated match, whose robots are projected to pixels with the
