@@ -22,7 +22,22 @@
 //! [colours.red]       # OpenCV HSV scale: H 0-180, S and V 0-255
 //! min = [177, 148, 82]
 //! max = [192, 255, 255]   # H max above 180 wraps round (red)
+//!
+//! [lighting]          # optional; missing: no brightness compensation
+//! floor_rgb = [88.6, 78.4, 59.1]
 //! ```
+//!
+//! `lighting.floor_rgb` is the pitch floor's colour on the frame the colour
+//! thresholds were set on: per channel R, G, B (0..255), the interquartile
+//! mean of a sparse grid of about 2000 pixels inside the pitch crop (the
+//! corners' outline plus the detector's 120 mm margin; robots, ball and
+//! lines are too few to move it). `touchline calibrate colours` and the web
+//! calibration page write it with the thresholds. When it is present, the
+//! detector measures the same statistic on every frame and, when a channel
+//! differs by more than 5 %, classifies with a table corrected by the
+//! per-channel gains (see [`crate::adapt`]); thresholds set by hand for
+//! another light should come without it (delete the key to switch the
+//! compensation off).
 //!
 //! The pitch's corners are the floor's corners as seen in the raw image;
 //! pitch x runs from the top-left/bottom-left side to the right, y from the
@@ -177,6 +192,22 @@ impl ColourName {
     }
 }
 
+/// The light the colour thresholds were set under (`[lighting]`).
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LightingConfig {
+    /// The pitch floor's R, G, B on the frame the colours were clicked on
+    /// ([`crate::adapt::floor_colour`]). `None`: no compensation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor_rgb: Option<[f64; 3]>,
+}
+
+impl LightingConfig {
+    fn is_empty(&self) -> bool {
+        self.floor_rgb.is_none()
+    }
+}
+
 /// The whole calibration file.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
@@ -186,6 +217,9 @@ pub struct Calibration {
     pub plate: PlateConfig,
     /// Missing colours take [`Calibration::default_colour`].
     pub colours: BTreeMap<ColourName, HsvRange>,
+    /// Reference light of the thresholds; empty (no compensation) by default.
+    #[serde(skip_serializing_if = "LightingConfig::is_empty")]
+    pub lighting: LightingConfig,
 }
 
 impl Calibration {
@@ -309,6 +343,15 @@ impl Calibration {
             }
             if r.min[1] > r.max[1] || r.min[2] > r.max[2] {
                 return Err(format!("colours.{}: min S/V above max S/V", name.name()));
+            }
+        }
+        if let Some(f) = self.lighting.floor_rgb {
+            if f.iter()
+                .any(|v| !(v.is_finite() && (1.0..=255.0).contains(v)))
+            {
+                return Err(
+                    "lighting.floor_rgb must be three numbers from 1 to 255 (R, G, B)".into(),
+                );
             }
         }
         Geometry::new(self).map(|_| ())

@@ -310,6 +310,43 @@ pub fn set_colours_in_toml(
     Ok(out)
 }
 
+/// Set `[lighting] floor_rgb` (the light the thresholds were set under, see
+/// [`crate::adapt`]) in the TOML text of a calibration file, keeping every
+/// other section and key; the result is checked to be a valid calibration.
+/// Called with the thresholds of [`set_colours_in_toml`] and
+/// [`crate::adapt::floor_reference`] of the clicked frame.
+pub fn set_lighting_in_toml(
+    text: &str,
+    floor_rgb: [f64; 3],
+    origin: &str,
+) -> Result<String, CalibrationError> {
+    let mut doc: toml::Table =
+        text.parse()
+            .map_err(|e: toml::de::Error| CalibrationError::Parse {
+                path: origin.to_string(),
+                message: e.to_string(),
+            })?;
+    let lighting = doc
+        .entry("lighting")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let t = lighting
+        .as_table_mut()
+        .ok_or_else(|| CalibrationError::Invalid {
+            path: origin.to_string(),
+            message: "`lighting` is not a table".into(),
+        })?;
+    t.insert(
+        "floor_rgb".into(),
+        toml::Value::Array(floor_rgb.iter().map(|&v| toml::Value::Float(v)).collect()),
+    );
+    let out = toml::to_string(&doc).map_err(|e| CalibrationError::Invalid {
+        path: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    crate::calibration::Calibration::from_toml_str(&out, origin)?;
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -465,6 +502,13 @@ mod tests {
         let out = set_colours_in_toml("", &fits, "new.toml").unwrap();
         let cal = Calibration::from_toml_str(&out, "out").unwrap();
         assert_eq!(cal.colours[&ColourName::Blue].max, [105, 255, 255]);
+        // the lighting reference goes beside them
+        let lit = set_lighting_in_toml(&out, [88.5, 78.0, 59.25], "new.toml").unwrap();
+        let cal = Calibration::from_toml_str(&lit, "out").unwrap();
+        assert_eq!(cal.lighting.floor_rgb, Some([88.5, 78.0, 59.25]));
+        assert_eq!(cal.colours[&ColourName::Blue].max, [105, 255, 255]);
+        assert!(set_lighting_in_toml(&out, [0.0, 78.0, 59.0], "f.toml").is_err());
+        assert!(set_lighting_in_toml("lighting = 1\n", [9.0; 3], "f.toml").is_err());
         // an invalid file is refused
         assert!(set_colours_in_toml("[camera]\nfx = -1.0\n", &fits, "bad.toml").is_err());
         assert!(set_colours_in_toml("colours = 3\n", &fits, "bad.toml").is_err());

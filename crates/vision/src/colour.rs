@@ -63,16 +63,55 @@ impl ColourLut {
     /// Fill the table from the calibration's thresholds. Each bin is
     /// classified by its centre colour.
     pub fn new(cal: &Calibration) -> Self {
-        let ranges = ColourName::ALL.map(|c| cal.colour(c));
+        Self::from_ranges(ColourName::ALL.map(|c| cal.colour(c)))
+    }
+
+    /// Fill the table from thresholds in [`ColourName::ALL`] order.
+    pub fn from_ranges(ranges: [HsvRange; 5]) -> Self {
+        Self::compensated(ranges, [1.0; 3])
+    }
+
+    /// A table for a frame whose light differs from the one the thresholds
+    /// were set under by `gains` (per channel R, G, B: this frame's floor /
+    /// the reference floor, see [`crate::adapt`]): each bin's centre is
+    /// divided by the gains (a diagonal, von Kries, correction) and then
+    /// classified with `ranges`. For a plain brightness change (equal gains)
+    /// this is the same as scaling the V bounds by the gain, H and S being
+    /// ratios. A channel in the top bin is taken as clipped at 255 when the
+    /// frame is brighter: if it is the only such channel of the bin it stays
+    /// at 255 (the reference had it clipped too: the red of the 2016 pink
+    /// dots); two or three clipped channels are divided like the others (a
+    /// white line must stay grey, not turn cyan). Gains of exactly 1 give
+    /// the table of [`ColourLut::from_ranges`].
+    pub fn compensated(ranges: [HsvRange; 5], gains: [f64; 3]) -> Self {
         let mut table = vec![0u8; LUT_SIZE].into_boxed_slice();
         let half = (1u32 << SHIFT) / 2;
-        let levels = 1u32 << LUT_BITS;
+        let levels = 1usize << LUT_BITS;
+        let top = levels - 1;
+        let gains = gains.map(|g| if g.is_finite() && g > 0.0 { g } else { 1.0 });
+        // per channel, the corrected value of every bin centre
+        let corrected: [Vec<u8>; 3] = gains.map(|g| {
+            (0..levels)
+                .map(|i| {
+                    let c = ((i as u32) << SHIFT) + half;
+                    let c = c.min(255) as f64;
+                    (c / g).round().clamp(0.0, 255.0) as u8
+                })
+                .collect()
+        });
+        let keep_clipped = gains.map(|g| g > 1.0);
         for ri in 0..levels {
             for gi in 0..levels {
                 for bi in 0..levels {
-                    let r = ((ri << SHIFT) + half).min(255) as u8;
-                    let g = ((gi << SHIFT) + half).min(255) as u8;
-                    let b = ((bi << SHIFT) + half).min(255) as u8;
+                    let idx = [ri, gi, bi];
+                    let clipped = idx.iter().filter(|&&i| i == top).count();
+                    let [r, g, b] = [0, 1, 2].map(|k| {
+                        if clipped == 1 && idx[k] == top && keep_clipped[k] {
+                            255
+                        } else {
+                            corrected[k][idx[k]]
+                        }
+                    });
                     let [h, s, v] = rgb_to_hsv(r, g, b);
                     let mut mask = 0u8;
                     for (c, range) in ColourName::ALL.iter().zip(&ranges) {
@@ -80,7 +119,7 @@ impl ColourLut {
                             mask |= colour_bit(*c);
                         }
                     }
-                    table[((ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi) as usize] = mask;
+                    table[(ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi] = mask;
                 }
             }
         }

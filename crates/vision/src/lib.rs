@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+pub mod adapt;
 mod ball;
 pub mod calibration;
 pub mod camera;

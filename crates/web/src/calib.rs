@@ -145,9 +145,25 @@ impl CalibrationSession {
     pub fn set_colour(&mut self, colour: ColourName, range: HsvRange) -> Result<(), CalibError> {
         let mut cal = self.working();
         cal.colours.insert(colour, range);
+        self.record_floor(&mut cal);
         cal.validate().map_err(CalibError::BadRequest)?;
         self.set_working(cal);
         Ok(())
+    }
+
+    /// Thresholds set on the current frame are for its light: record its
+    /// pitch floor as `[lighting] floor_rgb` (vision's brightness
+    /// compensation measures every frame against it). No frame, no change.
+    fn record_floor(&self, cal: &mut Calibration) {
+        let Some(frame) = self.frame() else { return };
+        let Ok(rgb) =
+            vision::RgbFrame::new_checked(frame.width as usize, frame.height as usize, &frame.rgb)
+        else {
+            return;
+        };
+        if let Ok(floor) = vision::adapt::floor_reference(cal, rgb) {
+            cal.lighting.floor_rgb = Some(floor);
+        }
     }
 
     /// A click on the frame at raw pixel (x, y) calibrates `colour`.
@@ -169,6 +185,7 @@ impl CalibrationSession {
             vision_adapter::fit_colour(colour, &records).map_err(CalibError::BadRequest)?;
         let mut cal = self.working();
         cal.colours.insert(colour, outcome.range);
+        self.record_floor(&mut cal);
         cal.validate().map_err(CalibError::BadRequest)?;
         self.set_working(cal);
         self.clicks.insert(colour, records);
@@ -282,7 +299,8 @@ impl CalibrationSession {
 
 /// The existing file's TOML with the sections this page edits replaced by
 /// `cal`'s: `[pitch] corners_px`, `[plate] heading_offset_deg`, every
-/// `[colours.NAME]`. Other sections and keys stay as they were.
+/// `[colours.NAME]`, `[lighting] floor_rgb` (when set). Other sections and
+/// keys stay as they were.
 fn merged_toml(path: &Path, cal: &Calibration) -> Result<String, CalibError> {
     let mut doc: toml::Table = if path.exists() {
         let text = std::fs::read_to_string(path)
@@ -298,7 +316,7 @@ fn merged_toml(path: &Path, cal: &Calibration) -> Result<String, CalibError> {
     };
     let ours: toml::Table = toml::Table::try_from(cal)
         .map_err(|e| CalibError::Save(format!("cannot serialise the calibration: {e}")))?;
-    for section in ["camera", "pitch", "plate", "colours"] {
+    for section in ["camera", "pitch", "plate", "colours", "lighting"] {
         let Some(toml::Value::Table(new)) = ours.get(section) else {
             continue;
         };
@@ -369,6 +387,8 @@ mod tests {
         let back = Calibration::load(&path).unwrap();
         assert_eq!(back.colour(ColourName::Yellow), out.range);
         assert_eq!(back.plate.heading_offset_deg, 38.0);
+        // the clicked frame's floor is saved as the lighting reference
+        assert!(back.lighting.floor_rgb.is_some(), "{text}");
         let bak = std::fs::read_to_string(d.join("cal.toml.bak")).unwrap();
         assert!(bak.contains("heading_offset_deg = 38"));
         assert!(!s.view().dirty);

@@ -7,7 +7,9 @@ use anyhow::Context;
 use clap::Args;
 use vision::RgbFrame;
 use vision::calibration::write_atomic;
-use vision::click::{Click, S_MARGIN, V_MARGIN, fit_clicks, set_colours_in_toml};
+use vision::click::{
+    Click, S_MARGIN, V_MARGIN, fit_clicks, set_colours_in_toml, set_lighting_in_toml,
+};
 
 #[derive(Args)]
 pub struct ColoursArgs {
@@ -39,6 +41,11 @@ pub fn run(a: ColoursArgs) -> anyhow::Result<ExitCode> {
     let frame = RgbFrame::from_image(&img)?;
     let fits = fit_clicks(&frame, &a.clicks).with_context(|| format!("{origin} left unchanged"))?;
     let out = set_colours_in_toml(&text, &fits, &origin)?;
+    // the light the thresholds are for: the clicked frame's floor
+    let cal = vision::Calibration::from_toml_str(&out, &origin)?;
+    let floor = vision::adapt::floor_reference(&cal, frame)
+        .with_context(|| format!("{origin} left unchanged"))?;
+    let out = set_lighting_in_toml(&out, floor, &origin)?;
     write_atomic(&a.calibration, out.as_bytes(), false)
         .with_context(|| format!("cannot write {origin}"))?;
     for (c, f) in &fits {
@@ -53,6 +60,10 @@ pub fn run(a: ColoursArgs) -> anyhow::Result<ExitCode> {
             V_MARGIN * 100.0
         );
     }
+    println!(
+        "lighting: floor_rgb = {floor:?} (the clicked frame's pitch floor; frames of other \
+         brightness are compensated against it)"
+    );
     println!("wrote {origin}");
     Ok(ExitCode::SUCCESS)
 }
