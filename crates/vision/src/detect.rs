@@ -49,6 +49,17 @@ pub struct DetectorParams {
     pub max_resegment: usize,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
+    /// Coarse-to-fine segmentation (default on): classify 2 x 2 block
+    /// averages first with thresholds loosened by `coarse_slack`, then
+    /// classify at full resolution only around team-colour and red blobs
+    /// (the windows their plate and ball rules look at). Off: one
+    /// full-resolution pass over the whole crop. Both give the same blobs
+    /// wherever a plate or ball can be found.
+    pub coarse_to_fine: bool,
+    /// How much looser the coarse pass's thresholds are: S and V minima
+    /// times `1 - coarse_slack`, hue ranges `30 * coarse_slack` wider on
+    /// each side (OpenCV units). Default 0.25.
+    pub coarse_slack: f64,
     /// Frame area classified beyond the pitch outline, mm (so that dots of
     /// a plate at the wall are whole). Detections themselves must lie inside
     /// the outline. Default 120.
@@ -70,6 +81,8 @@ impl Default for DetectorParams {
             max_resegment: 4,
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
+            coarse_to_fine: true,
+            coarse_slack: 0.0,
         }
     }
 }
@@ -164,6 +177,12 @@ pub struct Detector {
     cal: Calibration,
     params: DetectorParams,
     lut: ColourLut,
+    /// Lighting compensation (crate::adapt): tables for the frame's light.
+    lighting: crate::adapt::Lighting,
+    /// The coarse pass's looser table.
+    coarse_lut: ColourLut,
+    /// Full-resolution windows of the last frame (scratch).
+    rects: Vec<(usize, usize, usize, usize)>,
     geometries: HashMap<(usize, usize), FrameGeometry>,
     seg: Segmenter,
     candidates: Vec<PlateCandidate>,
@@ -248,6 +267,9 @@ impl Detector {
         cal.validate().map_err(VisionError::Calibration)?;
         Ok(Detector {
             lut: ColourLut::new(cal),
+            lighting: crate::adapt::Lighting::new(cal),
+            coarse_lut: ColourLut::new(&loosened(cal, params.coarse_slack)),
+            rects: Vec::new(),
             cal: cal.clone(),
             params,
             geometries: HashMap::new(),
@@ -272,7 +294,9 @@ impl Detector {
             ColourName::ALL.map(|c| cal.colour(c)) != ColourName::ALL.map(|c| self.cal.colour(c));
         if colours_changed {
             self.lut = ColourLut::new(cal);
+            self.coarse_lut = ColourLut::new(&loosened(cal, self.params.coarse_slack));
         }
+        self.lighting.set_calibration(cal);
         if cal.camera != self.cal.camera || cal.pitch != self.cal.pitch {
             self.geometries.clear();
         }
@@ -296,6 +320,24 @@ impl Detector {
     /// Blobs of the last frame, in [`ColourName::ALL`] order, largest first.
     pub fn blobs(&self) -> &[Vec<Blob>; 5] {
         &self.seg.blobs
+    }
+
+    /// Blobs of the last frame's coarse pass (coarse-to-fine only), in
+    /// full-resolution coordinates, by colour.
+    pub fn coarse_blobs(&self) -> &[Vec<Blob>; 5] {
+        &self.seg.coarse_blobs
+    }
+
+    /// Full-resolution windows of the last frame (coarse-to-fine only),
+    /// inclusive `(x0, y0, x1, y1)`.
+    pub fn windows(&self) -> &[(usize, usize, usize, usize)] {
+        &self.rects
+    }
+
+    /// Pixels classified at full resolution in the last frame
+    /// (coarse-to-fine only).
+    pub fn fine_pixels(&self) -> usize {
+        self.seg.fine_pixels()
     }
 
     /// Every plate candidate of the last frame, best first (accepted or not).
@@ -325,20 +367,37 @@ impl Detector {
         let min_area = (p.marker_area.0.min(p.centre_area.0).min(p.ball_area.0) * s2)
             .floor()
             .max(1.0) as u32;
-        self.seg.segment(
-            frame.data(),
-            w,
-            h,
-            &fg.rows,
-            &self.lut,
-            p.smoothing,
-            min_area,
-        );
+        let gains = self.lighting.measure(frame, &fg.rows);
+        if p.coarse_to_fine {
+            let coarse_lut = self.lighting.lut(&self.coarse_lut, gains);
+            self.seg.coarse(frame.data(), w, h, &fg.rows, coarse_lut);
+            windows(&self.seg.coarse_blobs, p, s, &mut self.rects);
+            self.seg.fine(
+                frame.data(),
+                w,
+                h,
+                &fg.rows,
+                &self.rects,
+                self.lighting.lut(&self.lut, gains),
+                p.smoothing,
+                min_area,
+            );
+        } else {
+            self.seg.segment(
+                frame.data(),
+                w,
+                h,
+                &fg.rows,
+                self.lighting.lut(&self.lut, gains),
+                p.smoothing,
+                min_area,
+            );
+        }
         let scene = Scene {
             frame,
             blobs: &self.seg.blobs,
             params: p,
-            cal: &self.cal,
+            cal: self.lighting.calibration(&self.cal),
             fg,
             s,
             s2,
@@ -348,6 +407,124 @@ impl Detector {
         let ball = ball::find(&scene, &cands, &robots);
         self.candidates = cands;
         Ok(Detections { robots, ball })
+    }
+}
+
+/// The thresholds loosened for the coarse pass: S and V minima times
+/// `1 - slack`, hue ranges `30 * slack` wider on each side.
+fn loosened(cal: &Calibration, slack: f64) -> Calibration {
+    let slack = slack.clamp(0.0, 0.9);
+    let dh = (30.0 * slack).round() as u16;
+    let mut c = cal.clone();
+    for name in ColourName::ALL {
+        let mut r = cal.colour(name);
+        for k in [1, 2] {
+            r.min[k] = (r.min[k] as f64 * (1.0 - slack)).floor() as u16;
+        }
+        let (lo, hi) = if r.min[0] > r.max[0] {
+            (r.min[0], r.max[0] + 180)
+        } else {
+            (r.min[0], r.max[0])
+        };
+        // hue as an interval on [lo, hi] with hi < lo + 180; widen it and
+        // keep it in the file's convention (max above 180 wraps)
+        let (mut lo, mut hi) = (lo as i32 - dh as i32, hi as i32 + dh as i32);
+        if hi - lo >= 179 {
+            (lo, hi) = (0, 180);
+        } else if lo < 0 {
+            (lo, hi) = (lo + 180, hi + 180);
+        }
+        r.min[0] = lo as u16;
+        r.max[0] = hi as u16;
+        c.colours.insert(name, r);
+    }
+    c
+}
+
+/// Full-resolution windows from the coarse blobs: around every team-colour
+/// blob that could hold a centre dot and has a marker-coloured blob near it,
+/// the marker window plus a dot spacing (plate rules look at whole dots in
+/// it); around every red blob that could be the ball, the reach of the
+/// ball's group-of-dots rule plus a dot. A team-colour blob too large to be
+/// a dot (it may have merged with a dot at the coarse pass's looser
+/// thresholds) gets windows around the marker blobs near it instead.
+fn windows(
+    coarse: &[Vec<Blob>; 5],
+    p: &DetectorParams,
+    s: f64,
+    out: &mut Vec<(usize, usize, usize, usize)>,
+) {
+    out.clear();
+    let s2 = s * s;
+    let max_side = p.max_blob_side_px * s;
+    let dd = p.dot_distance_px * s;
+    let half = p.window_px * s / 2.0;
+    let mut push = |x0: f64, y0: f64, x1: f64, y1: f64, r: f64| {
+        out.push((
+            (x0 - r).max(0.0) as usize,
+            (y0 - r).max(0.0) as usize,
+            (x1 + r).max(0.0) as usize,
+            (y1 + r).max(0.0) as usize,
+        ));
+    };
+    let markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
+        .iter()
+        .chain(&coarse[ColourName::Green as usize])
+        .filter(|m| (m.area as f64) >= (1.5 * p.marker_area.0 * s2).min(8.0 * s2))
+        .collect();
+    // whole dots (up to about 8 px from their centroid at 640 x 480)
+    // around every centroid the plate rules look at (half + 2)
+    let dot_r = 8.0 * s;
+    let team_reach = half + 2.0 + dot_r;
+    for c in [ColourName::Yellow, ColourName::Blue] {
+        for b in &coarse[c as usize] {
+            if (b.area as f64) < 0.5 * p.centre_area.0 * s2 {
+                continue;
+            }
+            let big = b.width() as f64 > max_side + 4.0 || b.height() as f64 > max_side + 4.0;
+            if !big {
+                // a plate needs two marker dots at least (or one blob of
+                // two merged ones) within 1.9 spacings of its centre
+                let (mut n, mut area) = (0, 0.0);
+                for m in &markers {
+                    let (dx, dy) = (m.cx - b.cx, m.cy - b.cy);
+                    if dx.abs() <= half + 2.0
+                        && dy.abs() <= half + 2.0
+                        && dx * dx + dy * dy <= (1.9 * dd + 3.0).powi(2)
+                    {
+                        n += 1;
+                        area += m.area as f64;
+                    }
+                }
+                if n >= 2 || area >= 70.0 * s2 {
+                    push(b.cx, b.cy, b.cx, b.cy, team_reach);
+                }
+            } else {
+                // the blob may have merged with a centre dot: windows around
+                // the markers near its box (the centre dot is within 1.9
+                // spacings of each of its markers)
+                let reach = 1.9 * dd + 3.0;
+                for m in markers.iter().filter(|m| {
+                    m.cx >= b.x_min as f64 - reach
+                        && m.cx <= b.x_max as f64 + reach
+                        && m.cy >= b.y_min as f64 - reach
+                        && m.cy <= b.y_max as f64 + reach
+                }) {
+                    push(m.cx, m.cy, m.cx, m.cy, 1.9 * dd + team_reach);
+                }
+            }
+        }
+    }
+    let ball_reach = 2.8 * dd + dot_r;
+    for b in &coarse[ColourName::Red as usize] {
+        let (bw, bh) = (b.width() as f64, b.height() as f64);
+        if (b.area as f64) < 0.5 * p.ball_area.0 * s2
+            || bw.min(bh) < p.ball_min_side_px * s - 3.0
+            || bw.max(bh) > max_side + 4.0
+        {
+            continue;
+        }
+        push(b.cx, b.cy, b.cx, b.cy, ball_reach);
     }
 }
 

@@ -71,8 +71,22 @@ pub struct Segmenter {
     crun: Vec<(u16, u16, u16)>,
     parent: Vec<u32>,
     acc: Vec<Acc>,
-    /// Blobs of the last [`Segmenter::segment`] call, by colour.
+    /// Runs of the coarse pass.
+    coarse_runs: Vec<Run>,
+    /// Region classified at full resolution, one byte per 2 x 2 cell.
+    roi: Vec<u8>,
+    roi_w: usize,
+    /// Per row, the x intervals classified at full resolution.
+    spans: Vec<(u16, u16, u16)>,
+    /// The fine pass's rects in whole cells, sorted by x: (x0, y0, x1, y1)
+    /// with x1 exclusive and y1 inclusive.
+    rect_order: Vec<(u16, u16, u16, u16)>,
+    /// Blobs of the last [`Segmenter::segment`] / [`Segmenter::fine`]
+    /// call, by colour.
     pub blobs: [Vec<Blob>; 5],
+    /// Blobs of the last [`Segmenter::coarse`] call, by colour, in
+    /// full-resolution pixel coordinates (area in full-resolution pixels).
+    pub coarse_blobs: [Vec<Blob>; 5],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -89,6 +103,11 @@ struct Acc {
 impl Segmenter {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Pixels classified at full resolution by the last [`Segmenter::fine`].
+    pub fn fine_pixels(&self) -> usize {
+        self.spans.iter().map(|&(_, a, b)| (b - a) as usize).sum()
     }
 
     /// Runs of the last call (row order, then x order).
@@ -119,164 +138,406 @@ impl Segmenter {
             }
             return;
         }
-        self.vert.resize(width * 3, 0);
-        self.row_rgb.resize(width * 3, 0);
-        self.row_cls.resize(width + 8, 0);
-        let stride = width * 3;
         for (y, &(xs, xe)) in rows.iter().enumerate().take(height) {
             let (xs, xe) = (xs as usize, (xe as usize).min(width));
-            if xs >= xe {
-                continue;
+            if xs < xe {
+                self.classify_span(rgb, width, height, y, xs, xe, lut, smoothing);
             }
-            let (a, b) = (xs * 3, xe * 3);
-            let cur = &rgb[y * stride..(y + 1) * stride];
-            let row: &[u8] = match smoothing {
-                Smoothing::None => cur,
-                Smoothing::Vertical | Smoothing::Binomial3x3 => {
-                    let up = &rgb[y.saturating_sub(1) * stride..][..stride];
-                    let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
-                    let (u, c, d) = (&up[a..b], &cur[a..b], &down[a..b]);
-                    if smoothing == Smoothing::Vertical {
-                        let out = &mut self.row_rgb[a..b];
-                        for (((o, &u), &c), &d) in out.iter_mut().zip(u).zip(c).zip(d) {
-                            *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
-                        }
-                    } else {
-                        let vert = &mut self.vert[a..b];
-                        for (((o, &u), &c), &d) in vert.iter_mut().zip(u).zip(c).zip(d) {
-                            *o = u as u16 + 2 * c as u16 + d as u16;
-                        }
-                        // horizontal neighbours are 3 bytes away; the ends
-                        // of the processed range repeat their edge pixel
-                        let n = b - a;
-                        let v = &self.vert[a..b];
-                        let out = &mut self.row_rgb[a..b];
-                        if n >= 6 {
-                            let mid = &mut out[3..n - 3];
-                            for ((o, (&l, &m)), &r) in mid
-                                .iter_mut()
-                                .zip(v[..n - 6].iter().zip(&v[3..n - 3]))
-                                .zip(&v[6..])
-                            {
-                                *o = ((l + 2 * m + r + 8) >> 4) as u8;
-                            }
-                            for i in 0..3 {
-                                out[i] = ((3 * v[i] + v[i + 3] + 8) >> 4) as u8;
-                                out[n - 3 + i] = ((v[n - 6 + i] + 3 * v[n - 3 + i] + 8) >> 4) as u8;
-                            }
-                        } else {
-                            // a one-pixel range
-                            for i in 0..n {
-                                out[i] = ((4 * v[i] + 8) >> 4) as u8;
-                            }
-                        }
-                    }
-                    &self.row_rgb
-                }
-            };
-            let cls = &mut self.row_cls[xs..xe];
-            for (c, px) in cls.iter_mut().zip(row[a..b].chunks_exact(3)) {
-                *c = lut.classify(px[0], px[1], px[2]);
-            }
-            run_length(cls, xs, y as u16, &mut self.runs);
         }
-        for (i, c) in ColourName::ALL.into_iter().enumerate() {
-            let mut blobs = std::mem::take(&mut self.blobs[i]);
-            self.components(c, min_area, &mut blobs);
-            self.blobs[i] = blobs;
+        self.all_components(min_area);
+        for b in self.blobs.iter_mut().flatten() {
+            b.clipped = false;
         }
     }
 
-    /// Union-find over the runs that contain colour `c` (8-connected).
-    fn components(&mut self, c: ColourName, min_area: u32, out: &mut Vec<Blob>) {
-        out.clear();
-        let bit = colour_bit(c);
-        // merge horizontally adjacent runs holding the bit: (y, x0, x1)
-        self.crun.clear();
-        for r in self.runs.iter().filter(|r| r.mask & bit != 0) {
-            if let Some(last) = self.crun.last_mut() {
-                if last.0 == r.y && last.2 == r.x0 {
-                    last.2 = r.x1;
+    /// Coarse pass of coarse-to-fine segmentation: for every 2 x 2 block
+    /// inside `rows`, the average of its left two pixels (one above the
+    /// other, so the two fields of an interlaced frame are mixed) is
+    /// classified with `lut` (usually more lenient than the full-resolution
+    /// one), and the blobs of that half-resolution image go to
+    /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a
+    /// block's sample is at `(2X, 2Y + 0.5)`, its area 4 pixels). A quarter
+    /// of the table lookups of a full pass; the point is to find where the
+    /// full-resolution pass is needed.
+    pub fn coarse(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        lut: &ColourLut,
+    ) {
+        self.coarse_runs.clear();
+        for b in self.coarse_blobs.iter_mut() {
+            b.clear();
+        }
+        if width < 2 || height < 2 || rgb.len() != width * height * 3 {
+            return;
+        }
+        let (cw, ch) = (width / 2, height / 2);
+        let stride = width * 3;
+        self.row_cls.resize(cw + 8, 0);
+        self.row_rgb.resize(stride, 0);
+        for cy in 0..ch.min(rows.len() / 2) {
+            let (r0, r1) = (rows[2 * cy], rows[2 * cy + 1]);
+            let (xs, xe) = match (r0.0 < r0.1, r1.0 < r1.1) {
+                (false, false) => continue,
+                (true, false) => (r0.0, r0.1),
+                (false, true) => (r1.0, r1.1),
+                (true, true) => (r0.0.min(r1.0), r0.1.max(r1.1)),
+            };
+            let (cxs, cxe) = (xs as usize / 2, (xe as usize).div_ceil(2).min(cw));
+            if cxs >= cxe {
+                continue;
+            }
+            let (a, b) = (cxs * 6, cxe * 6);
+            let up = &rgb[2 * cy * stride..][a..b];
+            let down = &rgb[(2 * cy + 1) * stride..][a..b];
+            // the two rows averaged (vectorised), then every other pixel
+            let avg = &mut self.row_rgb[a..b];
+            for ((o, &u), &d) in avg.iter_mut().zip(up).zip(down) {
+                *o = ((u as u16 + d as u16 + 1) >> 1) as u8;
+            }
+            let cls = &mut self.row_cls[cxs..cxe];
+            for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(6)) {
+                *c = lut.classify(q[0], q[1], q[2]);
+            }
+            run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
+        }
+        for (i, c) in ColourName::ALL.into_iter().enumerate() {
+            let mut out = std::mem::take(&mut self.coarse_blobs[i]);
+            components(
+                &self.coarse_runs,
+                c,
+                1,
+                &mut self.crun,
+                &mut self.parent,
+                &mut self.acc,
+                &mut out,
+            );
+            for b in out.iter_mut() {
+                b.area *= 4;
+                b.cx *= 2.0;
+                b.cy = 2.0 * b.cy + 0.5;
+                b.x_min *= 2;
+                b.y_min *= 2;
+                b.x_max = (2 * b.x_max + 1).min(width as u16 - 1);
+                b.y_max = (2 * b.y_max + 1).min(height as u16 - 1);
+            }
+            self.coarse_blobs[i] = out;
+        }
+    }
+
+    /// Fine pass of coarse-to-fine segmentation: classify at full
+    /// resolution (with `smoothing`, neighbours read from the whole frame,
+    /// so pixels inside the region are classified exactly as a full pass
+    /// would) only inside the union of `rects` (inclusive `(x0, y0, x1, y1)`,
+    /// rounded out to 2 x 2 cells) and `rows`, and find the blobs there.
+    /// A blob whose bounding box, one pixel larger, leaves the region
+    /// (within `rows`) may be part of a larger one cut by the region: it is
+    /// marked [`Blob::clipped`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn fine(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        rects: &[(usize, usize, usize, usize)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+        min_area: u32,
+    ) {
+        self.runs.clear();
+        if width == 0 || height == 0 || rgb.len() != width * height * 3 {
+            for b in self.blobs.iter_mut() {
+                b.clear();
+            }
+            return;
+        }
+        let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
+        self.roi_w = cw;
+        self.roi.clear();
+        self.roi.resize(cw * ch, 0);
+        for &(x0, y0, x1, y1) in rects {
+            if x0 > x1 || y0 > y1 || x0 >= width || y0 >= height {
+                continue;
+            }
+            let (cx0, cx1) = (x0 / 2, x1.min(width - 1) / 2);
+            for cy in y0 / 2..=y1.min(height - 1) / 2 {
+                self.roi[cy * cw + cx0..=cy * cw + cx1].fill(1);
+            }
+        }
+        // spans: per row, the union of the rects covering it (rounded out
+        // to whole cells), clipped to the crop
+        self.spans.clear();
+        self.rect_order.clear();
+        self.rect_order.extend(
+            rects
+                .iter()
+                .filter(|r| r.0 <= r.2 && r.1 <= r.3 && r.0 < width && r.1 < height)
+                .map(|&(x0, y0, x1, y1)| {
+                    (
+                        (x0 / 2 * 2) as u16,
+                        (y0 / 2 * 2) as u16,
+                        ((x1.min(width - 1) / 2 * 2 + 2).min(width)) as u16,
+                        (y1.min(height - 1) / 2 * 2 + 1) as u16,
+                    )
+                }),
+        );
+        self.rect_order.sort_unstable();
+        for (y, &(xs, xe)) in rows.iter().enumerate().take(height) {
+            let (xs, xe) = (xs, xe.min(width as u16));
+            if xs >= xe {
+                continue;
+            }
+            let y16 = y as u16;
+            let mut open: Option<(u16, u16)> = None;
+            for &(x0, y0, x1, y1) in &self.rect_order {
+                if y16 < y0 || y16 > y1 {
                     continue;
                 }
-            }
-            self.crun.push((r.y, r.x0, r.x1));
-        }
-        let n = self.crun.len();
-        self.parent.clear();
-        self.parent.extend(0..n as u32);
-        // two pointers: previous row's runs [p0, p1), current row's [c0, c1)
-        let (mut p0, mut p1) = (0usize, 0usize);
-        let mut c0 = 0usize;
-        while c0 < n {
-            let y = self.crun[c0].0;
-            let mut c1 = c0;
-            while c1 < n && self.crun[c1].0 == y {
-                c1 += 1;
-            }
-            if p1 > p0 && self.crun[p0].0 + 1 == y {
-                let mut j = p0;
-                for i in c0..c1 {
-                    let (_, x0, x1) = self.crun[i];
-                    // 8-connected: touch if [x0-1, x1] overlaps [px0, px1)
-                    while j < p1 && self.crun[j].2 < x0 {
-                        j += 1;
-                    }
-                    let mut k = j;
-                    while k < p1 && self.crun[k].1 <= x1 {
-                        union(&mut self.parent, i as u32, k as u32);
-                        k += 1;
+                match open {
+                    Some((a, b)) if x0 <= b => open = Some((a, b.max(x1))),
+                    _ => {
+                        if let Some((a, b)) = open {
+                            let (a, b) = (a.max(xs), b.min(xe));
+                            if a < b {
+                                self.spans.push((y16, a, b));
+                            }
+                        }
+                        open = Some((x0, x1));
                     }
                 }
             }
-            p0 = c0;
-            p1 = c1;
-            c0 = c1;
-        }
-        self.acc.clear();
-        self.acc.resize(
-            n,
-            Acc {
-                area: 0,
-                sx: 0,
-                sy: 0,
-                x_min: u16::MAX,
-                y_min: u16::MAX,
-                x_max: 0,
-                y_max: 0,
-            },
-        );
-        for i in 0..n {
-            let root = find(&mut self.parent, i as u32) as usize;
-            let (y, x0, x1) = self.crun[i];
-            let len = (x1 - x0) as u32;
-            let a = &mut self.acc[root];
-            a.area += len;
-            // sum of x over x0..x1; (x0 + x1 - 1) * len is always even
-            a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64 / 2;
-            a.sy += y as u64 * len as u64;
-            a.x_min = a.x_min.min(x0);
-            a.x_max = a.x_max.max(x1 - 1);
-            a.y_min = a.y_min.min(y);
-            a.y_max = a.y_max.max(y);
-        }
-        for (i, a) in self.acc.iter().enumerate() {
-            if self.parent[i] as usize == i && a.area >= min_area.max(1) {
-                out.push(Blob {
-                    colour: c,
-                    area: a.area,
-                    cx: a.sx as f64 / a.area as f64,
-                    cy: a.sy as f64 / a.area as f64,
-                    x_min: a.x_min,
-                    y_min: a.y_min,
-                    x_max: a.x_max,
-                    y_max: a.y_max,
-                    clipped: false,
-                });
+            if let Some((a, b)) = open {
+                let (a, b) = (a.max(xs), b.min(xe));
+                if a < b {
+                    self.spans.push((y16, a, b));
+                }
             }
         }
-        out.sort_by_key(|b| std::cmp::Reverse(b.area));
+        let spans = std::mem::take(&mut self.spans);
+        for &(y, a, b) in &spans {
+            self.classify_span(
+                rgb, width, height, y as usize, a as usize, b as usize, lut, smoothing,
+            );
+        }
+        self.spans = spans;
+        self.all_components(min_area);
+        // a blob whose box (one pixel larger) reaches a crop pixel outside
+        // the region may be cut
+        let outside = |roi: &[u8], x: usize, y: usize| {
+            let (xs, xe) = rows.get(y).map_or((0, 0), |r| (r.0 as usize, r.1 as usize));
+            x >= xs && x < xe && roi[(y / 2) * cw + x / 2] == 0
+        };
+        for list in self.blobs.iter_mut() {
+            for b in list.iter_mut() {
+                let x0 = (b.x_min as usize).saturating_sub(1);
+                let x1 = (b.x_max as usize + 1).min(width - 1);
+                let y0 = (b.y_min as usize).saturating_sub(1);
+                let y1 = (b.y_max as usize + 1).min(height - 1);
+                let ring = (x0..=x1)
+                    .flat_map(|x| [(x, y0), (x, y1)])
+                    .chain((y0..=y1).flat_map(|y| [(x0, y), (x1, y)]));
+                let mut cut = false;
+                for (x, y) in ring {
+                    if outside(&self.roi, x, y) {
+                        cut = true;
+                        break;
+                    }
+                }
+                b.clipped = cut;
+            }
+        }
     }
+
+    /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`.
+    #[allow(clippy::too_many_arguments)]
+    fn classify_span(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        y: usize,
+        xs: usize,
+        xe: usize,
+        lut: &ColourLut,
+        smoothing: Smoothing,
+    ) {
+        let stride = width * 3;
+        self.vert.resize(stride, 0);
+        self.row_rgb.resize(stride, 0);
+        self.row_cls.resize(width + 8, 0);
+        let (a, b) = (xs * 3, xe * 3);
+        let cur = &rgb[y * stride..(y + 1) * stride];
+        let row: &[u8] = match smoothing {
+            Smoothing::None => cur,
+            Smoothing::Vertical | Smoothing::Binomial3x3 => {
+                let up = &rgb[y.saturating_sub(1) * stride..][..stride];
+                let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
+                if smoothing == Smoothing::Vertical {
+                    let (u, c, d) = (&up[a..b], &cur[a..b], &down[a..b]);
+                    let out = &mut self.row_rgb[a..b];
+                    for (((o, &u), &c), &d) in out.iter_mut().zip(u).zip(c).zip(d) {
+                        *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
+                    }
+                } else {
+                    // vertical sums one pixel beyond the span where the
+                    // frame has one; the frame's edge pixels repeat
+                    let (va, vb) = (a.saturating_sub(3), (b + 3).min(stride));
+                    let (u, c, d) = (&up[va..vb], &cur[va..vb], &down[va..vb]);
+                    let vert = &mut self.vert[va..vb];
+                    for (((o, &u), &c), &d) in vert.iter_mut().zip(u).zip(c).zip(d) {
+                        *o = u as u16 + 2 * c as u16 + d as u16;
+                    }
+                    let v = &self.vert;
+                    let out = &mut self.row_rgb;
+                    // interior: both neighbours inside [va, vb)
+                    let (ia, ib) = (a.max(va + 3), b.min(vb.saturating_sub(3)));
+                    if ia < ib {
+                        for (((o, &l), &m), &r) in out[ia..ib]
+                            .iter_mut()
+                            .zip(&v[ia - 3..ib - 3])
+                            .zip(&v[ia..ib])
+                            .zip(&v[ia + 3..ib + 3])
+                        {
+                            *o = ((l + 2 * m + r + 8) >> 4) as u8;
+                        }
+                    }
+                    // frame edges: the missing neighbour is the pixel itself
+                    for i in (a..ia.min(b)).chain(ib.max(a)..b) {
+                        let m = v[i];
+                        let l = if i >= va + 3 { v[i - 3] } else { m };
+                        let r = if i + 3 < vb { v[i + 3] } else { m };
+                        out[i] = ((l + 2 * m + r + 8) >> 4) as u8;
+                    }
+                }
+                &self.row_rgb
+            }
+        };
+        let cls = &mut self.row_cls[xs..xe];
+        for (c, px) in cls.iter_mut().zip(row[a..b].chunks_exact(3)) {
+            *c = lut.classify(px[0], px[1], px[2]);
+        }
+        run_length(cls, xs, y as u16, &mut self.runs);
+    }
+
+    fn all_components(&mut self, min_area: u32) {
+        for (i, c) in ColourName::ALL.into_iter().enumerate() {
+            let mut out = std::mem::take(&mut self.blobs[i]);
+            components(
+                &self.runs,
+                c,
+                min_area,
+                &mut self.crun,
+                &mut self.parent,
+                &mut self.acc,
+                &mut out,
+            );
+            self.blobs[i] = out;
+        }
+    }
+}
+
+/// Union-find over the `runs` (row order, then x order) that contain
+/// colour `c` (8-connected); blobs of at least `min_area` pixels to `out`,
+/// largest first.
+fn components(
+    runs: &[Run],
+    c: ColourName,
+    min_area: u32,
+    crun: &mut Vec<(u16, u16, u16)>,
+    parent: &mut Vec<u32>,
+    acc: &mut Vec<Acc>,
+    out: &mut Vec<Blob>,
+) {
+    out.clear();
+    let bit = colour_bit(c);
+    // merge horizontally adjacent runs holding the bit: (y, x0, x1)
+    crun.clear();
+    for r in runs.iter().filter(|r| r.mask & bit != 0) {
+        if let Some(last) = crun.last_mut() {
+            if last.0 == r.y && last.2 == r.x0 {
+                last.2 = r.x1;
+                continue;
+            }
+        }
+        crun.push((r.y, r.x0, r.x1));
+    }
+    let n = crun.len();
+    parent.clear();
+    parent.extend(0..n as u32);
+    // two pointers: previous row's runs [p0, p1), current row's [c0, c1)
+    let (mut p0, mut p1) = (0usize, 0usize);
+    let mut c0 = 0usize;
+    while c0 < n {
+        let y = crun[c0].0;
+        let mut c1 = c0;
+        while c1 < n && crun[c1].0 == y {
+            c1 += 1;
+        }
+        if p1 > p0 && crun[p0].0 + 1 == y {
+            let mut j = p0;
+            for i in c0..c1 {
+                let (_, x0, x1) = crun[i];
+                // 8-connected: touch if [x0-1, x1] overlaps [px0, px1)
+                while j < p1 && crun[j].2 < x0 {
+                    j += 1;
+                }
+                let mut k = j;
+                while k < p1 && crun[k].1 <= x1 {
+                    union(parent, i as u32, k as u32);
+                    k += 1;
+                }
+            }
+        }
+        p0 = c0;
+        p1 = c1;
+        c0 = c1;
+    }
+    acc.clear();
+    acc.resize(
+        n,
+        Acc {
+            area: 0,
+            sx: 0,
+            sy: 0,
+            x_min: u16::MAX,
+            y_min: u16::MAX,
+            x_max: 0,
+            y_max: 0,
+        },
+    );
+    for (i, &(y, x0, x1)) in crun.iter().enumerate() {
+        let root = find(parent, i as u32) as usize;
+        let len = (x1 - x0) as u32;
+        let a = &mut acc[root];
+        a.area += len;
+        // sum of x over x0..x1; (x0 + x1 - 1) * len is always even
+        a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64 / 2;
+        a.sy += y as u64 * len as u64;
+        a.x_min = a.x_min.min(x0);
+        a.x_max = a.x_max.max(x1 - 1);
+        a.y_min = a.y_min.min(y);
+        a.y_max = a.y_max.max(y);
+    }
+    for (i, a) in acc.iter().enumerate() {
+        if parent[i] as usize == i && a.area >= min_area.max(1) {
+            out.push(Blob {
+                colour: c,
+                area: a.area,
+                cx: a.sx as f64 / a.area as f64,
+                cy: a.sy as f64 / a.area as f64,
+                x_min: a.x_min,
+                y_min: a.y_min,
+                x_max: a.x_max,
+                y_max: a.y_max,
+                clipped: false,
+            });
+        }
+    }
+    out.sort_by_key(|b| std::cmp::Reverse(b.area));
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
