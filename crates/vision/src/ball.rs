@@ -1,15 +1,103 @@
 //! The ball (spec 2.1): the largest red blob that is ball-sized and not
 //! part of a plate.
+//!
+//! A ball can touch a robot: its centre is then at least 76 mm from the
+//! plate centre in the mouth (chassis face at 50 mm plus the ball's
+//! radius) and more beside or behind it, while the plate's own dots lie
+//! within the 135 mm plate square (corner dots 55 mm out on its
+//! diagonals). So a red blob is taken for part of a plate only when its
+//! centroid lies on a plate candidate's square (pink markers overlap the
+//! red thresholds on real frames), not when it is merely near the plate.
+//! (For a weak candidate, whose orientation may be wrong, the disc of the
+//! square's half side instead.) Dots that a plate candidate explains do not
+//! make a ball beside it "one of a group of dots", and neither do blobs
+//! much smaller than the ball (interference splinters, fringes of the
+//! ball itself): only dots of a size comparable with the candidate count.
 
 use crate::calibration::ColourName;
 use crate::detect::{Scene, centroid, dist};
 use crate::plate::PlateCandidate;
+use crate::segment::Blob;
 use crate::types::{BallDetection, RobotDetection};
 
+/// Half the plate's side in dot spacings (135 mm / 2 / 55 mm = 1.23): a
+/// red centroid this far (or less) from a plate's centre along both of its
+/// sides is on the plate. Where the plate's orientation is doubtful (a
+/// weak candidate, no odd dot), within this distance of its centre: its
+/// dots sit at 1 spacing, a ball in the mouth at 1.39 or more.
+const ON_PLATE: f64 = 1.25;
+/// Candidates at least this confident have their orientation right (the
+/// confidence includes the dots' angles).
+const SURE_ORIENTATION: f64 = 0.3;
+/// A marker blob within this many spacings of a candidate's centre belongs
+/// to that plate (corner dots sit at 1, their rims reach 1.41).
+const PLATE_DOT: f64 = 1.5;
+/// Within this many nominal spacings of a reported robot's centre (its
+/// candidate's square is checked as well).
+const NEAR_ROBOT: f64 = 1.0;
+/// Group-of-dots rule: neighbours count from this share of the ball
+/// candidate's area (a plate's dots are of one size; interference splinters
+/// and fringes beside a ball are much smaller than it).
+const NEIGHBOUR_AREA_SHARE: f64 = 0.3;
+
+/// A plate candidate's square: centre, unit vectors along its sides, and
+/// its dot spacing in px.
+struct PlateSquare {
+    c: [f64; 2],
+    axes: Option<([f64; 2], [f64; 2])>,
+    unit: f64,
+}
+
+impl PlateSquare {
+    fn new(cand: &PlateCandidate, dd: f64) -> Self {
+        let c = centroid(&cand.centre);
+        let d = [cand.odd_px[0] - c[0], cand.odd_px[1] - c[1]];
+        let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        // the odd dot is on a diagonal: the sides are 45 degrees either way
+        let axes = (len > 1e-6 && cand.confidence >= SURE_ORIENTATION).then(|| {
+            let (x, y) = (d[0] / len, d[1] / len);
+            let h = std::f64::consts::FRAC_1_SQRT_2;
+            ([h * (x - y), h * (x + y)], [h * (x + y), h * (y - x)])
+        });
+        // the candidate's own spacing (the lens shrinks plates towards the
+        // corners), kept near the nominal one
+        let dots: Vec<f64> = cand
+            .role_dots
+            .iter()
+            .chain(cand.odd_dot.as_ref())
+            .map(|b| dist(centroid(b), c))
+            .collect();
+        let unit = if dots.is_empty() {
+            dd
+        } else {
+            (dots.iter().sum::<f64>() / dots.len() as f64).clamp(0.75 * dd, 1.25 * dd)
+        };
+        PlateSquare { c, axes, unit }
+    }
+
+    /// Distance from the centre, in dot spacings.
+    fn radius(&self, p: [f64; 2]) -> f64 {
+        dist(p, self.c) / self.unit
+    }
+
+    /// Larger of the offsets along the two sides, in dot spacings (the
+    /// plain distance if the plate's orientation is doubtful).
+    fn norm(&self, p: [f64; 2]) -> f64 {
+        let r = [p[0] - self.c[0], p[1] - self.c[1]];
+        let n = match self.axes {
+            Some((a, b)) => (r[0] * a[0] + r[1] * a[1])
+                .abs()
+                .max((r[0] * b[0] + r[1] * b[1]).abs()),
+            None => (r[0] * r[0] + r[1] * r[1]).sqrt(),
+        };
+        n / self.unit
+    }
+}
+
 /// The ball of the frame, if one is seen: the largest red blob on the pitch
-/// that is ball-sized and shaped, not near a plate candidate or robot
-/// (pink markers overlap red thresholds), not one of a group of dots and
-/// not mostly pink.
+/// that is ball-sized and shaped, not on a plate candidate's square or a
+/// robot's plate (pink markers overlap red thresholds), not one of a group
+/// of dots no plate explains, and not mostly pink.
 pub(crate) fn find(
     scene: &Scene<'_>,
     cands: &[PlateCandidate],
@@ -18,13 +106,23 @@ pub(crate) fn find(
     let p = scene.params;
     let fg = scene.fg;
     let (s, dd) = (scene.s, scene.dd());
-    // ball: largest red blob on the pitch that is not part of a plate
-    // (near any candidate's centre: pink markers overlap red thresholds)
-    let plate_r = 1.9 * dd;
+    let plates: Vec<PlateSquare> = cands.iter().map(|c| PlateSquare::new(c, dd)).collect();
+    let on_plate = |q: [f64; 2]| {
+        plates.iter().any(|pl| pl.norm(q) <= ON_PLATE)
+            || robots.iter().any(|r| dist(r.px, q) <= NEAR_ROBOT * dd)
+    };
+    let explained = |q: [f64; 2]| plates.iter().any(|pl| pl.radius(q) <= PLATE_DOT);
+    // marker-sized blobs of the colours a plate's dots can take (a pink
+    // dot's redder pixels pass red), for the group-of-dots rule
+    let dots: Vec<&Blob> = [ColourName::Red, ColourName::Pink, ColourName::Green]
+        .iter()
+        .flat_map(|&c| scene.col(c).iter())
+        .filter(|o| scene.sized(o, p.marker_area) && !o.clipped)
+        .collect();
     scene
         .col(ColourName::Red)
         .iter()
-        .filter(|b| scene.sized(b, p.ball_area))
+        .filter(|b| scene.sized(b, p.ball_area) && !b.clipped)
         .filter(|b| {
             let (lo, hi) = (
                 b.width().min(b.height()) as f64,
@@ -32,27 +130,27 @@ pub(crate) fn find(
             );
             lo >= p.ball_min_side_px * s && hi <= 2.0 * lo && b.fill() >= 0.55
         })
-        .filter(|b| {
-            let bc = centroid(b);
-            !cands
-                .iter()
-                .any(|c| dist(centroid(&c.centre), bc) < plate_r)
-                && !robots.iter().any(|r| dist(r.px, bc) < plate_r)
-        })
+        .filter(|b| !on_plate(centroid(b)))
         .filter(|b| {
             // one of a group of dots (a plate whose centre dot was not
-            // seen): other dot-sized marker or red blobs a dot spacing away
+            // seen): two or more other dots a dot spacing or two away, of
+            // a size comparable with this blob, that no plate explains
             let bc = centroid(b);
-            let near = [ColourName::Red, ColourName::Pink, ColourName::Green]
-                .iter()
-                .flat_map(|&c| scene.col(c).iter())
-                .filter(|o| scene.sized(o, p.marker_area))
-                .filter(|o| {
-                    let d = dist(centroid(o), bc);
-                    d > 0.6 * dd && d < 2.8 * dd
-                })
-                .count();
-            near < 2
+            let mut near: Vec<[f64; 2]> = Vec::new();
+            for o in &dots {
+                let oc = centroid(o);
+                let d = dist(oc, bc);
+                if d > 0.6 * dd
+                    && d < 2.8 * dd
+                    && o.area as f64 >= NEIGHBOUR_AREA_SHARE * b.area as f64
+                    && !explained(oc)
+                    // a dot seen in two colours (pink and red) is one dot
+                    && near.iter().all(|&n| dist(n, oc) > 0.3 * dd)
+                {
+                    near.push(oc);
+                }
+            }
+            near.len() < 2
         })
         .filter(|b| {
             // a pink dot whose redder pixels pass the red thresholds is
