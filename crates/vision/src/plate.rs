@@ -154,7 +154,17 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
 
 /// Candidates (best first) to robots: at most one per team and role, a dot
 /// belongs to one plate, plates at least 1.5 dot spacings apart, none below
-/// the confidence floor.
+/// the confidence floor, none whose odd dot was not seen. An accepted
+/// plate's centre and odd dot are refined from the pixels around them
+/// ([`refine_dot`]) and its heading taken from those.
+///
+/// Without its odd dot a plate's heading cannot be told to the 8 degree
+/// bar: the real plates are not regular squares and their centre dot is
+/// not on the diagonal, so the odd dot's place inferred from the other
+/// three (the opposite dot mirrored through the centre) is off by up to
+/// 44 degrees on the labelled frames (within 8 degrees for 6 of 17 plates;
+/// the parallelogram's fourth corner is no better). Such a candidate stays
+/// a candidate (its dots are not the ball) but is not reported.
 pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDetection> {
     let p = scene.params;
     let fg = scene.fg;
@@ -163,7 +173,13 @@ pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDe
     let mut robots: Vec<RobotDetection> = Vec::new();
     let mut used_dots: Vec<[f64; 2]> = Vec::new();
     let mut accepted_centres: Vec<[f64; 2]> = Vec::new();
+    // refinement weights per colour, built when first needed
+    let mut weights: [Option<DotWeight>; 5] = [None, None, None, None, None];
     for cand in cands.iter().filter(|c| c.confidence >= p.min_confidence) {
+        // no odd dot seen, no heading to report (see above)
+        let Some(odd) = cand.odd_dot.as_ref() else {
+            continue;
+        };
         if robots
             .iter()
             .any(|r| r.team == cand.team && r.role == cand.role)
@@ -188,16 +204,39 @@ pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDe
         }
         used_dots.extend(dots);
         accepted_centres.push(cc);
+        let (team_colour, odd_colour) = colours(cand.team, cand.role);
+        for c in [team_colour, odd_colour] {
+            if weights[c as usize].is_none() {
+                weights[c as usize] = Some(DotWeight::new(scene.cal.colour(c)));
+            }
+        }
+        let weight = |c: ColourName| weights[c as usize].as_ref().expect("built above");
+        let px = refine_dot(&scene.frame, &cand.centre, weight(team_colour));
+        let o = refine_dot(&scene.frame, odd, weight(odd_colour));
+        let heading_deg = wrap_deg(screen_angle_deg(o, px) + scene.cal.plate.heading_offset_deg);
         robots.push(RobotDetection {
             team: cand.team,
             role: cand.role,
-            px: cc,
-            heading_deg: cand.heading_deg,
-            pitch_mm: fg.geometry.px_to_pitch(cc),
+            px,
+            heading_deg,
+            pitch_mm: fg.geometry.px_to_pitch(px),
             confidence: cand.confidence,
         });
     }
     robots
+}
+
+/// The centre dot's colour and the odd dot's colour of a plate.
+fn colours(team: Team, role: Role) -> (ColourName, ColourName) {
+    let t = match team {
+        Team::Yellow => ColourName::Yellow,
+        Team::Blue => ColourName::Blue,
+    };
+    let o = match role {
+        Role::Pink => ColourName::Green,
+        Role::Green => ColourName::Pink,
+    };
+    (t, o)
 }
 
 /// Plate identification around one team-colour blob: marker dots in the
@@ -279,9 +318,14 @@ fn identify(
     // confidence
     let mut conf: f64 = match (same.len(), odd_dot.is_some()) {
         (3, true) => 1.0,
-        (2, true) => 0.6,
-        // heading from the odd dot's inferred place: a hint only (the
-        // corner dots are not a regular square)
+        // one role dot missing: at most half. The geometry factors below
+        // can rise when a dot goes (real plates' dots are up to 44 degrees
+        // off the square, an angle factor of 0.68 that a missing dot no
+        // longer pays), so the drop must be larger than theirs to stay
+        // clear: 0.5 / 0.68 keeps it below 3/4 of the whole plate's.
+        (2, true) => 0.5,
+        // heading from the odd dot's inferred place, which the real
+        // plates do not allow (see `select`): never reported
         (3, false) => 0.25,
         (1, true) => 0.35,
         _ => 0.3,
@@ -467,4 +511,200 @@ fn local_blobs(
     }
     blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
     blobs
+}
+
+/// A dot's centre refined from the frame's pixels around its blob: a
+/// mean shift, started at the blob's centroid, over a disc of the dot's
+/// radius + 2 px, each pixel weighted by how far it is in the colour (1
+/// inside the thresholds, falling to 0 a little outside them) times its
+/// brightness above 0.8 x the colour's V minimum.
+///
+/// Dots are bright paint on a dark plate: blur mixes their rim with the
+/// plate (dull, low weight), and a white line or a neighbouring dot of
+/// another colour bleeding into them gives pale or mixed pixels that pass
+/// the hard thresholds (a pink-green blend can look yellow) but sit off the
+/// bright core, outside the disc the shift settles on. Measured during
+/// development on the labelled real frames (every click choice of the
+/// tests, a variant with a 3 px window margin), against the blob centroid:
+/// centre dots 0.49 -> 0.39 px mean error (worst 1.77 -> 1.04), odd dots
+/// 0.57 -> 0.35 (1.64 -> 0.84), role dots 0.84 -> 0.51. About 4 to 7 us a
+/// dot on the loaded project machine, two dots per reported robot.
+/// A shift further than the dot's radius from the centroid is not trusted
+/// (the centroid is kept).
+fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
+    let c0 = centroid(blob);
+    let (w, h) = (frame.width(), frame.height());
+    let radius = (blob.area as f64 / std::f64::consts::PI).sqrt();
+    let r = radius + 2.0;
+    let e = 2usize;
+    let win = (
+        (blob.x_min as usize).saturating_sub(e),
+        (blob.y_min as usize).saturating_sub(e),
+        (blob.x_max as usize + e).min(w - 1),
+        (blob.y_max as usize + e).min(h - 1),
+    );
+    // pixels the shift can reach (it is not trusted beyond `radius`)
+    let reach = (r + 1.0).powi(2);
+    // the weighted pixels: (x, y, weight)
+    let mut px: Vec<(f32, f32, f32)> = Vec::with_capacity(256);
+    for_smoothed(frame, win, |x, y, [rr, gg, bb]| {
+        let (xf, yf) = (x as f64, y as f64);
+        if (xf - c0[0]).powi(2) + (yf - c0[1]).powi(2) > reach {
+            return;
+        }
+        let k = wt.of([rr, gg, bb]);
+        if k > 0.0 {
+            px.push((xf as f32, yf as f32, k));
+        }
+    });
+    let mut c = c0;
+    let r2 = (r * r) as f32;
+    for _ in 0..5 {
+        let (cx, cy) = (c[0] as f32, c[1] as f32);
+        let (mut sw, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
+        for &(x, y, wt) in &px {
+            // branch-free: the disc's pixels count
+            let inside = ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r2) as u8 as f32;
+            let k = wt * inside;
+            sw += k;
+            sx += k * x;
+            sy += k * y;
+        }
+        if sw <= 0.0 {
+            break;
+        }
+        let n = [(sx / sw) as f64, (sy / sw) as f64];
+        let moved = dist(n, c);
+        c = n;
+        if moved < 0.01 {
+            break;
+        }
+    }
+    if dist(c, c0) > radius { c0 } else { c }
+}
+
+/// The weight of a pixel for [`refine_dot`] in one colour: hue,
+/// saturation and value each 1 inside the colour's thresholds, falling
+/// linearly to 0 over a margin outside them (6 hue units; 20 % of the
+/// minimum + 10 for S and V), times the brightness above 0.8 x the V
+/// minimum.
+struct DotWeight {
+    /// Hue bounds, OpenCV units; `hi` may exceed 180 (a range through 0).
+    lo: f32,
+    hi: f32,
+    s_min: f32,
+    s_max: f32,
+    v_min: f32,
+    v_max: f32,
+    inv_s_margin: f32,
+    inv_v_margin: f32,
+    v_floor: f32,
+}
+
+impl DotWeight {
+    fn new(range: HsvRange) -> Self {
+        let (lo, mut hi) = (range.min[0] as f32, range.max[0] as f32);
+        if lo > hi {
+            hi += 180.0;
+        }
+        let (s_min, v_min) = (range.min[1] as f32, range.min[2] as f32);
+        DotWeight {
+            lo,
+            hi,
+            s_min,
+            s_max: range.max[1] as f32,
+            v_min,
+            v_max: range.max[2] as f32,
+            inv_s_margin: 1.0 / (0.2 * s_min + 10.0),
+            inv_v_margin: 1.0 / (0.2 * v_min + 10.0),
+            v_floor: 0.8 * v_min,
+        }
+    }
+
+    fn of(&self, [r, g, b]: [u8; 3]) -> f32 {
+        let (r, g, b) = (r as f32, g as f32, b as f32);
+        let v = r.max(g).max(b);
+        if v <= self.v_floor {
+            // dull: nothing else to compute
+            return 0.0;
+        }
+        let kv = 1.0 - ((self.v_min - v).max(0.0) + (v - self.v_max).max(0.0)) * self.inv_v_margin;
+        if kv <= 0.0 {
+            return 0.0;
+        }
+        let d = v - r.min(g).min(b);
+        let s = 255.0 * d / v;
+        let ks = 1.0 - ((self.s_min - s).max(0.0) + (s - self.s_max).max(0.0)) * self.inv_s_margin;
+        if ks <= 0.0 || d <= 0.0 {
+            return 0.0;
+        }
+        // hue in OpenCV units (0..180), as `rgb_to_hsv`
+        let h6 = if v == r {
+            (g - b) / d
+        } else if v == g {
+            2.0 + (b - r) / d
+        } else {
+            4.0 + (r - g) / d
+        };
+        let h = if h6 < 0.0 {
+            h6 * 30.0 + 180.0
+        } else {
+            h6 * 30.0
+        };
+        // distance outside [lo, hi], hue being circular
+        let out = if (h >= self.lo && h <= self.hi) || h + 180.0 <= self.hi {
+            0.0
+        } else {
+            // both in [0, 360): distance on a circle of 180
+            let circ = |a: f32, b: f32| {
+                let x = (a - b).abs();
+                let x = if x >= 180.0 { x - 180.0 } else { x };
+                x.min(180.0 - x)
+            };
+            circ(h, self.lo).min(circ(h, self.hi))
+        };
+        let kh = 1.0 - out * (1.0 / 6.0);
+        if kh <= 0.0 {
+            return 0.0;
+        }
+        kh * ks * kv * (v - self.v_floor)
+    }
+}
+
+/// Calls `f(x, y, rgb)` for each pixel of a small inclusive rectangle with
+/// its 3 x 3 binomial-smoothed colour (the same values as [`window_hsv`]
+/// smooths, computed separably).
+fn for_smoothed(
+    frame: &RgbFrame<'_>,
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    mut f: impl FnMut(usize, usize, [u8; 3]),
+) {
+    let (w, h) = (frame.width(), frame.height());
+    let data = frame.data();
+    let rw = x1 + 1 - x0;
+    let (ya, yb) = (y0.saturating_sub(1), (y1 + 1).min(h - 1));
+    // horizontal [1 2 1] sums of rows ya..=yb
+    let mut hs = vec![[0u16; 3]; rw * (yb + 1 - ya)];
+    for y in ya..=yb {
+        let row = &data[y * w * 3..(y + 1) * w * 3];
+        for x in x0..=x1 {
+            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let o = &mut hs[(y - ya) * rw + x - x0];
+            for (ch, v) in o.iter_mut().enumerate() {
+                *v = row[xa * 3 + ch] as u16 + 2 * row[x * 3 + ch] as u16 + row[xb * 3 + ch] as u16;
+            }
+        }
+    }
+    for y in y0..=y1 {
+        let (ra, rb) = (y.saturating_sub(1) - ya, (y + 1).min(h - 1) - ya);
+        let rm = y - ya;
+        for x in 0..rw {
+            let (a, m, b) = (hs[ra * rw + x], hs[rm * rw + x], hs[rb * rw + x]);
+            let mut rgb = [0u8; 3];
+            for (ch, o) in rgb.iter_mut().enumerate() {
+                *o = ((a[ch] as u32 + 2 * m[ch] as u32 + b[ch] as u32 + 8) >> 4) as u8;
+            }
+            f(x0 + x, y, rgb);
+        }
+    }
 }

@@ -12,11 +12,12 @@ const CENTRE_PX: f64 = 1.5;
 const HEADING_DEG: f64 = 8.0;
 const BALL_PX: f64 = 2.0;
 
-/// Known misses of the bars, measured, kept honest here: the blurred
-/// frame's yellow plate sits on the centre-line cross and the white line
-/// bleeds into its centre dot, which moves our centroid about 1.8 px.
-const KNOWN_CENTRE_MISSES: [(&str, Team, Role, f64); 1] =
-    [("blurred-7501adb.jpg", Team::Yellow, Role::Green, 2.5)];
+/// Known misses of the bars, measured, kept honest here: (image, team,
+/// role, the centre error allowed instead of [`CENTRE_PX`]). None today:
+/// the blurred frame's yellow plate on the centre-line cross, whose centre
+/// dot the white line bleeds into, was 1.77 px off with the blob centroid
+/// and is 1.04 px off with the refined dot centre.
+const KNOWN_CENTRE_MISSES: [(&str, Team, Role, f64); 0] = [];
 
 fn run(l: &Label, cal: &Calibration) -> Score {
     let img = common::load(&l.image);
@@ -94,7 +95,7 @@ fn bg1_meets_the_bars() {
 }
 
 #[test]
-fn blurred_meets_the_bars_but_for_the_known_centre_miss() {
+fn blurred_meets_the_bars() {
     frame_meets_bars("blurred-7501adb.jpg");
 }
 

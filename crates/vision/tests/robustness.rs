@@ -207,8 +207,11 @@ fn jpeg_artefacts_give_no_wrong_answer() {
     }
 }
 
-/// Painting out one corner dot: the robot is still right (or not reported)
-/// and its confidence drops clearly.
+/// Painting out one corner dot, each of the four of each plate in turn:
+/// every robot still reported is a labelled one with its heading within
+/// the 8 degree bar (no low-confidence escape: a wrong heading must not be
+/// reported at all), and the damaged robot, if reported, has clearly lower
+/// confidence than before.
 #[test]
 fn a_missing_corner_dot_lowers_confidence() {
     for (l, img, cal) in frames() {
@@ -220,22 +223,44 @@ fn a_missing_corner_dot_lowers_confidence() {
                 .find(|r| r.team == lr.team && r.role == lr.role)
                 .unwrap()
                 .confidence;
-            // one of the three role dots, then the odd dot
-            for (which, dot) in [("role dot", lr.other_dots[0]), ("odd dot", lr.odd_dot)] {
+            let corners = [
+                ("odd dot", lr.odd_dot),
+                ("role dot 0", lr.other_dots[0]),
+                ("role dot 1", lr.other_dots[1]),
+                ("role dot 2", lr.other_dots[2]),
+            ];
+            for (which, dot) in corners {
                 let mut m = img.clone();
                 let colour = plate_colour(&img, &cal, lr.centre);
                 paint_disc(&mut m, dot, 6.5, colour);
                 let d = detect(&cal, &m);
-                no_wrong_answer(&l, &d, &format!("robot {i} without its {which}"));
-                if let Some(r) = d
+                let what = format!("{} robot {i} without its {which}", l.image);
+                for r in &d.robots {
+                    let label = l
+                        .robots
+                        .iter()
+                        .find(|o| {
+                            o.team == r.team && o.role == r.role && dist(o.centre, r.px) <= 3.0
+                        })
+                        .unwrap_or_else(|| panic!("{what}: invented {r:?}"));
+                    let e = common::angle_err(label.heading_deg, r.heading_deg);
+                    assert!(e <= 8.0, "{what}: heading off by {e:.1} deg: {r:?}");
+                }
+                let damaged = d
                     .robots
                     .iter()
-                    .find(|r| r.team == lr.team && r.role == lr.role)
-                {
+                    .find(|r| r.team == lr.team && r.role == lr.role);
+                eprintln!(
+                    "{what}: {}",
+                    damaged.map_or("not reported".to_string(), |r| format!(
+                        "confidence {:.2} (was {before:.2})",
+                        r.confidence
+                    ))
+                );
+                if let Some(r) = damaged {
                     assert!(
                         r.confidence <= 0.75 * before,
-                        "{} robot {i} without its {which}: confidence {:.2} (was {before:.2})",
-                        l.image,
+                        "{what}: confidence {:.2} (was {before:.2})",
                         r.confidence
                     );
                 }
