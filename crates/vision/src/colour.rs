@@ -42,12 +42,47 @@ pub const LUT_BITS: u32 = 6;
 const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
 const SHIFT: u32 = 8 - LUT_BITS;
 
+const COARSE_SIZE: usize = 1 << 15;
+const COARSE_VOTES: u8 = 4;
+
+/// The 5-bit table: a class is in a bin when at least `COARSE_VOTES` of
+/// its eight 6-bit bins have it (a majority: about as strict as the full
+/// table, without its finer edges).
+fn coarse_table(table: &[u8]) -> Box<[u8]> {
+    let mut counts = vec![[0u8; 5]; COARSE_SIZE];
+    let levels = 1usize << LUT_BITS;
+    for ri in 0..levels {
+        for gi in 0..levels {
+            for bi in 0..levels {
+                let m = table[(ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi];
+                let c = &mut counts[((ri >> 1) << 10) | ((gi >> 1) << 5) | (bi >> 1)];
+                for (k, n) in c.iter_mut().enumerate() {
+                    *n += (m >> k) & 1;
+                }
+            }
+        }
+    }
+    counts
+        .iter()
+        .map(|c| {
+            c.iter().enumerate().fold(
+                0u8,
+                |m, (k, &n)| if n >= COARSE_VOTES { m | (1 << k) } else { m },
+            )
+        })
+        .collect()
+}
+
 /// RGB -> class mask (a bit per [`ColourName`], see [`colour_bit`]); the
 /// thresholds may overlap (pink and red usually do), so a pixel can be in
 /// several classes. 256 KiB, rebuilt whenever the thresholds change.
 #[derive(Clone)]
 pub struct ColourLut {
     table: Box<[u8]>,
+    /// 32 x 32 x 32 (32 KiB, stays in the first-level cache): each bin has
+    /// the classes of most of its 2 x 2 x 2 bins of `table`, for the coarse
+    /// pass of coarse-to-fine segmentation.
+    coarse: Box<[u8]>,
     ranges: [HsvRange; 5],
 }
 
@@ -123,12 +158,25 @@ impl ColourLut {
                 }
             }
         }
-        ColourLut { table, ranges }
+        let coarse = coarse_table(&table);
+        ColourLut {
+            table,
+            coarse,
+            ranges,
+        }
     }
 
     /// The thresholds the table was built from, in [`ColourName::ALL`] order.
     pub fn ranges(&self) -> &[HsvRange; 5] {
         &self.ranges
+    }
+
+    /// Class mask of one pixel from the coarse (5 bits a channel) table:
+    /// the classes of most colours of its 8 x 8 x 8 bin.
+    #[inline(always)]
+    pub fn classify_coarse(&self, r: u8, g: u8, b: u8) -> u8 {
+        let i = ((r as usize >> 3) << 10) | ((g as usize >> 3) << 5) | (b as usize >> 3);
+        self.coarse[i & (COARSE_SIZE - 1)]
     }
 
     /// Class mask of one pixel.

@@ -49,17 +49,14 @@ pub struct DetectorParams {
     pub max_resegment: usize,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
-    /// Coarse-to-fine segmentation (default on): classify 2 x 2 block
-    /// averages first with thresholds loosened by `coarse_slack`, then
+    /// Coarse-to-fine segmentation (default on): classify 2 x 2 blocks
+    /// first (with the table's 5-bit version: a colour in any class of its
+    /// bin is in), then
     /// classify at full resolution only around team-colour and red blobs
     /// (the windows their plate and ball rules look at). Off: one
     /// full-resolution pass over the whole crop. Both give the same blobs
     /// wherever a plate or ball can be found.
     pub coarse_to_fine: bool,
-    /// How much looser the coarse pass's thresholds are: S and V minima
-    /// times `1 - coarse_slack`, hue ranges `30 * coarse_slack` wider on
-    /// each side (OpenCV units). Default 0.25.
-    pub coarse_slack: f64,
     /// Frame area classified beyond the pitch outline, mm (so that dots of
     /// a plate at the wall are whole). Detections themselves must lie inside
     /// the outline. Default 120.
@@ -82,7 +79,6 @@ impl Default for DetectorParams {
             max_blob_side_px: 26.0,
             pitch_margin_mm: 120.0,
             coarse_to_fine: true,
-            coarse_slack: 0.0,
         }
     }
 }
@@ -179,8 +175,6 @@ pub struct Detector {
     lut: ColourLut,
     /// Lighting compensation (crate::adapt): tables for the frame's light.
     lighting: crate::adapt::Lighting,
-    /// The coarse pass's looser table.
-    coarse_lut: ColourLut,
     /// Full-resolution windows of the last frame (scratch).
     rects: Vec<(usize, usize, usize, usize)>,
     geometries: HashMap<(usize, usize), FrameGeometry>,
@@ -268,7 +262,6 @@ impl Detector {
         Ok(Detector {
             lut: ColourLut::new(cal),
             lighting: crate::adapt::Lighting::new(cal),
-            coarse_lut: ColourLut::new(&loosened(cal, params.coarse_slack)),
             rects: Vec::new(),
             cal: cal.clone(),
             params,
@@ -294,7 +287,6 @@ impl Detector {
             ColourName::ALL.map(|c| cal.colour(c)) != ColourName::ALL.map(|c| self.cal.colour(c));
         if colours_changed {
             self.lut = ColourLut::new(cal);
-            self.coarse_lut = ColourLut::new(&loosened(cal, self.params.coarse_slack));
         }
         self.lighting.set_calibration(cal);
         if cal.camera != self.cal.camera || cal.pitch != self.cal.pitch {
@@ -369,8 +361,8 @@ impl Detector {
             .max(1.0) as u32;
         let gains = self.lighting.measure(frame, &fg.rows);
         if p.coarse_to_fine {
-            let coarse_lut = self.lighting.lut(&self.coarse_lut, gains);
-            self.seg.coarse(frame.data(), w, h, &fg.rows, coarse_lut);
+            let lut = self.lighting.lut(&self.lut, gains);
+            self.seg.coarse(frame.data(), w, h, &fg.rows, lut);
             windows(&self.seg.coarse_blobs, p, s, &mut self.rects);
             self.seg.fine(
                 frame.data(),
@@ -408,37 +400,6 @@ impl Detector {
         self.candidates = cands;
         Ok(Detections { robots, ball })
     }
-}
-
-/// The thresholds loosened for the coarse pass: S and V minima times
-/// `1 - slack`, hue ranges `30 * slack` wider on each side.
-fn loosened(cal: &Calibration, slack: f64) -> Calibration {
-    let slack = slack.clamp(0.0, 0.9);
-    let dh = (30.0 * slack).round() as u16;
-    let mut c = cal.clone();
-    for name in ColourName::ALL {
-        let mut r = cal.colour(name);
-        for k in [1, 2] {
-            r.min[k] = (r.min[k] as f64 * (1.0 - slack)).floor() as u16;
-        }
-        let (lo, hi) = if r.min[0] > r.max[0] {
-            (r.min[0], r.max[0] + 180)
-        } else {
-            (r.min[0], r.max[0])
-        };
-        // hue as an interval on [lo, hi] with hi < lo + 180; widen it and
-        // keep it in the file's convention (max above 180 wraps)
-        let (mut lo, mut hi) = (lo as i32 - dh as i32, hi as i32 + dh as i32);
-        if hi - lo >= 179 {
-            (lo, hi) = (0, 180);
-        } else if lo < 0 {
-            (lo, hi) = (lo + 180, hi + 180);
-        }
-        r.min[0] = lo as u16;
-        r.max[0] = hi as u16;
-        c.colours.insert(name, r);
-    }
-    c
 }
 
 /// Full-resolution windows from the coarse blobs: around every team-colour
@@ -503,6 +464,9 @@ fn windows(
                 // the blob may have merged with a centre dot: windows around
                 // the markers near its box (the centre dot is within 1.9
                 // spacings of each of its markers)
+                // (a plate has a second marker within two spacings, or the
+                // two merged into one blob); the window is also within
+                // reach of the blob's box
                 let reach = 1.9 * dd + 3.0;
                 for m in markers.iter().filter(|m| {
                     m.cx >= b.x_min as f64 - reach
@@ -510,17 +474,40 @@ fn windows(
                         && m.cy >= b.y_min as f64 - reach
                         && m.cy <= b.y_max as f64 + reach
                 }) {
-                    push(m.cx, m.cy, m.cx, m.cy, 1.9 * dd + team_reach);
+                    let paired = m.area as f64 >= 70.0 * s2
+                        || markers.iter().any(|o| {
+                            !std::ptr::eq(*o, *m)
+                                && (o.cx - m.cx).powi(2) + (o.cy - m.cy).powi(2)
+                                    <= (2.0 * reach).powi(2)
+                        });
+                    if !paired {
+                        continue;
+                    }
+                    let r = 1.9 * dd + team_reach;
+                    let (x0, x1) = (
+                        (m.cx - r).max(b.x_min as f64 - team_reach),
+                        (m.cx + r).min(b.x_max as f64 + team_reach),
+                    );
+                    let (y0, y1) = (
+                        (m.cy - r).max(b.y_min as f64 - team_reach),
+                        (m.cy + r).min(b.y_max as f64 + team_reach),
+                    );
+                    if x0 <= x1 && y0 <= y1 {
+                        push(x0, y0, x1, y1, 0.0);
+                    }
                 }
             }
         }
     }
     let ball_reach = 2.8 * dd + dot_r;
     for b in &coarse[ColourName::Red as usize] {
+        // the ball's own rules, loosely: size, thickness, shape, fill
         let (bw, bh) = (b.width() as f64, b.height() as f64);
         if (b.area as f64) < 0.5 * p.ball_area.0 * s2
             || bw.min(bh) < p.ball_min_side_px * s - 3.0
             || bw.max(bh) > max_side + 4.0
+            || bw.max(bh) > 3.0 * bw.min(bh)
+            || (b.area as f64) < 0.3 * bw * bh
         {
             continue;
         }

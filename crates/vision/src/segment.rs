@@ -153,8 +153,7 @@ impl Segmenter {
     /// Coarse pass of coarse-to-fine segmentation: for every 2 x 2 block
     /// inside `rows`, the average of its left two pixels (one above the
     /// other, so the two fields of an interlaced frame are mixed) is
-    /// classified with `lut` (usually more lenient than the full-resolution
-    /// one), and the blobs of that half-resolution image go to
+    /// classified with `lut`'s coarse table (a superset of its classes), and the blobs of that half-resolution image go to
     /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a
     /// block's sample is at `(2X, 2Y + 0.5)`, its area 4 pixels). A quarter
     /// of the table lookups of a full pass; the point is to find where the
@@ -200,7 +199,7 @@ impl Segmenter {
             }
             let cls = &mut self.row_cls[cxs..cxe];
             for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(6)) {
-                *c = lut.classify(q[0], q[1], q[2]);
+                *c = lut.classify_coarse(q[0], q[1], q[2]);
             }
             run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
         }
