@@ -373,6 +373,7 @@ impl Detector {
                 self.lighting.lut(&self.lut, gains),
                 p.smoothing,
                 min_area,
+                (p.max_blob_side_px * s).ceil() as u32,
             );
         } else {
             self.seg.segment(

@@ -234,7 +234,8 @@ impl Segmenter {
     /// rounded out to 2 x 2 cells) and `rows`, and find the blobs there.
     /// A blob whose bounding box, one pixel larger, leaves the region
     /// (within `rows`) may be part of a larger one cut by the region: it is
-    /// marked [`Blob::clipped`].
+    /// marked [`Blob::clipped`] (checked for blobs at most `check_side`
+    /// pixels a side; larger ones are never a dot or a ball anyway).
     #[allow(clippy::too_many_arguments)]
     pub fn fine(
         &mut self,
@@ -246,6 +247,7 @@ impl Segmenter {
         lut: &ColourLut,
         smoothing: Smoothing,
         min_area: u32,
+        check_side: u32,
     ) {
         self.runs.clear();
         if width == 0 || height == 0 || rgb.len() != width * height * 3 {
@@ -332,6 +334,11 @@ impl Segmenter {
         };
         for list in self.blobs.iter_mut() {
             for b in list.iter_mut() {
+                // only blobs small enough to be a dot or a ball matter
+                if b.width() > check_side || b.height() > check_side {
+                    b.clipped = false;
+                    continue;
+                }
                 let x0 = (b.x_min as usize).saturating_sub(1);
                 let x1 = (b.x_max as usize + 1).min(width - 1);
                 let y0 = (b.y_min as usize).saturating_sub(1);
