@@ -21,7 +21,7 @@ use world::{Player, Possession, Side};
 use crate::RunnerError;
 use crate::stats::{
     DetectionCounts, GoalRecord, MatchSummary, PlannerCounts, PossessionSummary, RadioSummary,
-    StageTimes, TeamPlannerCounts, VisionSummary, median,
+    StageTimes, TeamPlannerCounts, VisionSummary, hidden_dot_shares, median,
 };
 use crate::team::{TeamConfig, TeamController};
 
@@ -502,9 +502,11 @@ impl Match {
             .iter()
             .find(|r| self.sim.physics().is_holding(r.body))
             .map(|r| r.team);
+        // robots whose plate another robot partly hides are not expected
+        let hidden = hidden_dot_shares(&self.sim.scene(), self.config.render.draw_chassis);
         self.totals
             .detection
-            .add_frame(&self.truth, &self.detections, holder.is_some());
+            .add_frame(&self.truth, &self.detections, holder.is_some(), &hidden);
         match holder {
             Some(t) => self.totals.held[team_index(t)] += 1,
             None => self.totals.free += 1,
@@ -594,6 +596,8 @@ impl Match {
                 median_us: median(&self.totals.vision_us),
                 detection_rate: d.rate(),
                 robot_detection_rate: d.robot_rate(),
+                all_robot_detection_rate: d.all_robot_rate(),
+                robots_hidden: d.robots_hidden,
                 ball_detection_rate: d.ball_rate(),
                 clear_ball_detection_rate: d.clear_ball_rate(),
                 false_robots: d.false_robots,

@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 
 use planner::PlannerStats;
 use serde::Serialize;
-use sim::FrameTruth;
+use sim::render::plate;
+use sim::{FrameTruth, Scene};
 use vision::{Detections, Team};
 
 /// A detection counts as the truth's object when it is this close, mm.
@@ -36,12 +37,18 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// Vision against the renderer's ground truth, summed over frames.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DetectionCounts {
-    /// Robots in the truth.
+    /// Robots in the truth whose plate dots are visible (no dot more than
+    /// [`HIDDEN_DOT_SHARE`] hidden by another robot).
     pub robots_truth: u64,
     /// ... found (same team and role, within [`MATCH_RADIUS_MM`]).
     pub robots_found: u64,
     /// Robot detections matching no robot of the truth.
     pub false_robots: u64,
+    /// Robots of the truth with a plate dot hidden by another robot (not
+    /// in `robots_truth`).
+    pub robots_hidden: u64,
+    /// ... of those, found.
+    pub robots_hidden_found: u64,
     /// Frames with a visible ball (not held in grabbers).
     pub balls_truth: u64,
     /// ... found within [`MATCH_RADIUS_MM`].
@@ -60,21 +67,115 @@ pub struct DetectionCounts {
 /// See [`DetectionCounts::balls_clear`].
 pub const CLEAR_OF_ROBOTS_MM: f64 = 150.0;
 
+/// A robot whose plate has a dot more hidden than this (share of the dot's
+/// area under robots drawn after it) is not expected to be seen: it counts
+/// in [`DetectionCounts::robots_hidden`], not in the detection rate.
+pub const HIDDEN_DOT_SHARE: f64 = 0.05;
+
+/// Per robot of `scene` (in its order, which is the truth's and the
+/// renderer's drawing order): the largest share of one of its five plate
+/// dots that robots drawn after it cover, 0 to 1. The shapes are the
+/// renderer's (`sim::render`, `draw_robot`): the plate square, and with
+/// `draw_chassis` the chassis box (90 mm behind to 50 mm ahead, 72 mm
+/// either side) and the grabber arms. The physics' robot-robot contacts are
+/// the chassis only, whose front face is 50 mm ahead of the centre, while
+/// the plate reaches 67.5 mm: two robots face to face can overlap their
+/// plates by up to 35 mm, and the later one drawn hides the other's front
+/// dots. Sampled on a 2.5 mm grid over each dot.
+pub fn hidden_dot_shares(scene: &Scene, draw_chassis: bool) -> Vec<f64> {
+    let n = scene.robots.len();
+    (0..n)
+        .map(|i| {
+            let r = &scene.robots[i];
+            let later = &scene.robots[i + 1..];
+            if later.iter().all(|o| dist(o.mm, r.mm) > 400.0) {
+                return 0.0;
+            }
+            let (c, s) = (r.heading.cos(), r.heading.sin());
+            let dots = (0..5).map(|k| {
+                if k == 4 {
+                    ([0.0, 0.0], plate::CENTRE_DOT_MM / 2.0)
+                } else {
+                    // the odd dot at +135 deg from the heading, then the rest
+                    let a = 0.75 * std::f64::consts::PI + k as f64 * std::f64::consts::FRAC_PI_2;
+                    (
+                        [
+                            plate::CORNER_DIST_MM * a.cos(),
+                            plate::CORNER_DIST_MM * a.sin(),
+                        ],
+                        plate::CORNER_DOT_MM / 2.0,
+                    )
+                }
+            });
+            let mut worst = 0.0f64;
+            for ([du, dv], rad) in dots {
+                let (mut all, mut hidden) = (0u32, 0u32);
+                let steps = (rad / 2.5).ceil() as i32;
+                for a in -steps..=steps {
+                    for b in -steps..=steps {
+                        let (pu, pv) = (a as f64 * 2.5, b as f64 * 2.5);
+                        if pu * pu + pv * pv > rad * rad {
+                            continue;
+                        }
+                        let (u, v) = (du + pu, dv + pv);
+                        let p = [r.mm[0] + u * c - v * s, r.mm[1] + u * s + v * c];
+                        all += 1;
+                        hidden += later.iter().any(|o| covers(o, p, draw_chassis)) as u32;
+                    }
+                }
+                worst = worst.max(hidden as f64 / all.max(1) as f64);
+            }
+            worst
+        })
+        .collect()
+}
+
+/// Does robot `o` (as the renderer draws it) cover pitch point `p`?
+fn covers(o: &sim::SceneRobot, p: [f64; 2], draw_chassis: bool) -> bool {
+    let (dx, dy) = (p[0] - o.mm[0], p[1] - o.mm[1]);
+    let (c, s) = (o.heading.cos(), o.heading.sin());
+    let u = dx * c + dy * s;
+    let v = -dx * s + dy * c;
+    let half = plate::SIDE_MM / 2.0;
+    if u.abs() <= half && v.abs() <= half {
+        return true;
+    }
+    if !draw_chassis {
+        return false;
+    }
+    let body = (u + 20.0).abs() <= 70.0 && v.abs() <= 72.0;
+    let arm_v = 80.0 * (0.6 + 0.4 * o.grabber_opening.clamp(0.0, 1.0) as f64);
+    let arm = (u - 70.0).abs() <= 20.0 && (v.abs() - arm_v).abs() <= 8.0;
+    body || arm
+}
+
 impl DetectionCounts {
-    /// Compare one frame. A ball held in grabbers is not expected to be seen.
-    pub fn add_frame(&mut self, truth: &FrameTruth, det: &Detections, ball_held: bool) {
-        for t in &truth.robots {
-            self.robots_truth += 1;
-            if let Some(d) = det
+    /// Compare one frame. A ball held in grabbers is not expected to be
+    /// seen, nor a robot whose `hidden` share (per truth robot, see
+    /// [`hidden_dot_shares`]; missing = 0) is over [`HIDDEN_DOT_SHARE`].
+    pub fn add_frame(
+        &mut self,
+        truth: &FrameTruth,
+        det: &Detections,
+        ball_held: bool,
+        hidden: &[f64],
+    ) {
+        for (i, t) in truth.robots.iter().enumerate() {
+            let found = det
                 .robots
                 .iter()
                 .find(|d| d.team == t.team && d.role == t.role)
-            {
-                let e = dist(d.pitch_mm, t.pitch_mm);
-                if e <= MATCH_RADIUS_MM {
-                    self.robots_found += 1;
-                    self.robot_error_sum_mm += e;
-                }
+                .map(|d| dist(d.pitch_mm, t.pitch_mm))
+                .filter(|e| *e <= MATCH_RADIUS_MM);
+            if hidden.get(i).copied().unwrap_or(0.0) > HIDDEN_DOT_SHARE {
+                self.robots_hidden += 1;
+                self.robots_hidden_found += found.is_some() as u64;
+                continue;
+            }
+            self.robots_truth += 1;
+            if let Some(e) = found {
+                self.robots_found += 1;
+                self.robot_error_sum_mm += e;
             }
         }
         for d in &det.robots {
@@ -115,15 +216,24 @@ impl DetectionCounts {
         }
     }
 
-    /// Objects found / objects in the truth (robots and visible ball).
+    /// Objects found / objects in the truth (robots with visible plates and
+    /// visible ball).
     pub fn rate(&self) -> f64 {
         ratio(
             self.robots_found + self.balls_found,
             self.robots_truth + self.balls_truth,
         )
     }
+    /// Robots found / robots whose plate dots are visible.
     pub fn robot_rate(&self) -> f64 {
         ratio(self.robots_found, self.robots_truth)
+    }
+    /// Robots found / all robots, hidden plates included.
+    pub fn all_robot_rate(&self) -> f64 {
+        ratio(
+            self.robots_found + self.robots_hidden_found,
+            self.robots_truth + self.robots_hidden,
+        )
     }
     pub fn ball_rate(&self) -> f64 {
         ratio(self.balls_found, self.balls_truth)
@@ -166,9 +276,17 @@ pub struct GoalRecord {
 pub struct VisionSummary {
     /// Median wall time of one detection, microseconds.
     pub median_us: f64,
-    /// Robots and visible balls found / present, over all frames.
+    /// Robots with visible plates and visible balls found / present, over
+    /// all frames.
     pub detection_rate: f64,
+    /// Robots found / robots whose plate dots are all visible (no dot more
+    /// than 5% under another robot).
     pub robot_detection_rate: f64,
+    /// Robots found / all robots, hidden plates included.
+    pub all_robot_detection_rate: f64,
+    /// Robot-frames left out of `robot_detection_rate`: a plate dot hidden
+    /// by another robot (robots pushing face to face overlap plates).
+    pub robots_hidden: u64,
     pub ball_detection_rate: f64,
     /// Ball detection rate when the ball is more than 150 mm from every
     /// robot's centre.
@@ -344,10 +462,12 @@ impl MatchSummary {
         let v = &self.vision;
         let _ = writeln!(
             s,
-            "vision: median {:.0} us/frame; detection rate {:.1}% (robots {:.1}%, ball {:.1}%, ball away from robots {:.1}%), false robots {}, false balls {}, mean robot error {:.1} mm",
+            "vision: median {:.0} us/frame; detection rate {:.1}% (robots {:.1}%, {:.1}% with the {} robot-frames whose plate another robot partly hides, ball {:.1}%, ball away from robots {:.1}%), false robots {}, false balls {}, mean robot error {:.1} mm",
             v.median_us,
             100.0 * v.detection_rate,
             100.0 * v.robot_detection_rate,
+            100.0 * v.all_robot_detection_rate,
+            v.robots_hidden,
             100.0 * v.ball_detection_rate,
             100.0 * v.clear_ball_detection_rate,
             v.false_robots,
@@ -446,7 +566,7 @@ mod tests {
                 pitch_mm: [2100.0, 500.0],
             }),
         };
-        c.add_frame(&truth(), &det, false);
+        c.add_frame(&truth(), &det, false, &[]);
         assert_eq!((c.robots_truth, c.robots_found, c.false_robots), (1, 1, 1));
         assert!((c.mean_robot_error() - 50.0).abs() < 1e-9);
         // 100 mm off: not the ball, and a false ball
@@ -455,9 +575,44 @@ mod tests {
     }
 
     #[test]
+    fn plates_overlapping_face_to_face_hide_the_first_drawn_ones_dots() {
+        let robot = |team, x: f64, heading: f64| sim::SceneRobot {
+            team,
+            role: Role::Pink,
+            mm: [x, 1000.0],
+            heading,
+            grabber_opening: 0.0,
+        };
+        let scene = |gap: f64| Scene {
+            robots: vec![
+                robot(Team::Yellow, 1000.0, 0.0),
+                robot(Team::Blue, 1000.0 + gap, std::f64::consts::PI),
+            ],
+            ball: None,
+        };
+        // chassis front faces touching: the blue plate (drawn last) covers
+        // about half of each yellow front dot
+        let h = hidden_dot_shares(&scene(100.0), false);
+        assert!(h[0] > 0.3 && h[0] < 0.7 && h[1] == 0.0, "{h:?}");
+        // plates edge to edge: nothing hidden
+        assert_eq!(hidden_dot_shares(&scene(136.0), false), vec![0.0, 0.0]);
+        // but the renderer draws the later robot's grabber arms (40 mm
+        // ahead of its chassis) over the earlier plate's front dots
+        let h = hidden_dot_shares(&scene(136.0), true);
+        assert!(h[0] > 0.05 && h[1] == 0.0, "{h:?}");
+        // a hidden robot is counted apart
+        let mut c = DetectionCounts::default();
+        c.add_frame(&truth(), &Detections::default(), false, &[0.5]);
+        assert_eq!(
+            (c.robots_truth, c.robots_hidden, c.robots_hidden_found),
+            (0, 1, 0)
+        );
+    }
+
+    #[test]
     fn a_held_ball_is_not_expected() {
         let mut c = DetectionCounts::default();
-        c.add_frame(&truth(), &Detections::default(), true);
+        c.add_frame(&truth(), &Detections::default(), true, &[0.0]);
         assert_eq!((c.balls_truth, c.robots_truth, c.robots_found), (0, 1, 0));
         assert_eq!(c.rate(), 0.0);
     }

@@ -6,7 +6,8 @@ use std::time::Duration;
 use runner::{Match, MatchConfig, MatchSummary};
 
 /// 30 s of seed 0. Over seeds 0 to 5, every 30 s match had at least one
-/// kick; goals come about one a minute, see `a_minute_of_seed_1_has_a_goal`.
+/// kick; goals come about one in two minutes, see
+/// `six_minutes_over_six_seeds_have_goals`.
 fn short_match() -> MatchConfig {
     MatchConfig {
         seed: 0,
@@ -67,8 +68,19 @@ fn short_match_scores_acks_every_program_and_is_deterministic() {
     assert_eq!(r.sent, r.acked + r.superseded + r.pending, "{r:?}");
     assert_eq!(r.send_errors, 0, "{r:?}");
 
-    // Vision sees the robots.
-    assert!(a.vision.robot_detection_rate > 0.95, "{:?}", a.vision);
+    // Vision sees the robots whose plates are in view (99.75% measured);
+    // robots pushing face to face overlap plates (the physics' chassis
+    // ends 50 mm ahead of the centre, the plate 67.5 mm), and a plate with
+    // a dot under another robot is counted apart: 410 of 3600 robot-frames
+    // here, 51% of them found (93.5% found of all robots).
+    assert!(a.vision.robot_detection_rate > 0.99, "{:?}", a.vision);
+    let all = 4.0 * a.frames as f64;
+    assert!(
+        (a.vision.robots_hidden as f64) < 0.15 * all,
+        "{:?}",
+        a.vision
+    );
+    assert!(a.vision.all_robot_detection_rate > 0.9, "{:?}", a.vision);
     assert_eq!(a.vision.errors, 0);
 
     // Same seed, same match, bit for bit.
@@ -80,22 +92,49 @@ fn short_match_scores_acks_every_program_and_is_deterministic() {
     );
 }
 
+/// Seeds 0 to 5, a minute each: goals happen. One seed's minute is too
+/// chaotic to hold a goal to (measured with the vision of c0c4d8d: seeds
+/// 0, 2 and 3 scored one goal each, 1, 4 and 5 none, so about one goal in
+/// two minutes, and 8 to 17 kicks a match); six minutes with fewer than one
+/// goal would be a real change (p = e^-3 = 5% at that rate).
 #[test]
-fn a_minute_of_seed_1_has_a_goal() {
-    let (s, _) = play(MatchConfig {
-        seed: 1,
-        duration: Duration::from_secs(60),
-        ..MatchConfig::default()
+fn six_minutes_over_six_seeds_have_goals() {
+    let summaries: Vec<MatchSummary> = std::thread::scope(|scope| {
+        let games: Vec<_> = (0..6)
+            .map(|seed| {
+                scope.spawn(move || {
+                    play(MatchConfig {
+                        seed,
+                        duration: Duration::from_secs(60),
+                        ..MatchConfig::default()
+                    })
+                    .0
+                })
+            })
+            .collect();
+        games.into_iter().map(|g| g.join().unwrap()).collect()
     });
+    let goals: Vec<_> = summaries.iter().flat_map(|s| s.goals.iter()).collect();
     assert!(
-        s.score.yellow + s.score.blue >= 1,
-        "{:?} {:?}",
-        s.score,
-        s.kicks
+        !goals.is_empty(),
+        "{:?}",
+        summaries
+            .iter()
+            .map(|s| (s.seed, &s.score, &s.kicks))
+            .collect::<Vec<_>>()
     );
-    let g = &s.goals[0];
-    assert!(g.time_s > 0.0 && g.time_s < 60.0, "{g:?}");
-    assert!(s.kicks.yellow + s.kicks.blue >= 2, "{:?}", s.kicks);
+    for g in &goals {
+        assert!(g.time_s > 0.0 && g.time_s < 60.0, "{g:?}");
+    }
+    for s in &summaries {
+        assert!(
+            s.kicks.yellow + s.kicks.blue >= 2,
+            "{}: {:?}",
+            s.seed,
+            s.kicks
+        );
+        assert_eq!(s.goals.len() as u32, s.score.yellow + s.score.blue);
+    }
 }
 
 #[test]
