@@ -260,6 +260,42 @@ fn unwrap_hue(h: u16, lo: u16) -> u16 {
     if h < lo && h + 180 >= lo { h + 180 } else { h }
 }
 
+/// The TOML document of a calibration file's text.
+fn parse_doc(text: &str, origin: &str) -> Result<toml::Table, CalibrationError> {
+    text.parse()
+        .map_err(|e: toml::de::Error| CalibrationError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })
+}
+
+/// The table `key` of `doc`, created when missing; an error when `key` holds
+/// something else.
+fn table_entry<'a>(
+    doc: &'a mut toml::Table,
+    key: &str,
+    what: &str,
+    origin: &str,
+) -> Result<&'a mut toml::Table, CalibrationError> {
+    doc.entry(key)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .ok_or_else(|| CalibrationError::Invalid {
+            path: origin.to_string(),
+            message: format!("`{what}` is not a table"),
+        })
+}
+
+/// `doc` as TOML text, checked to be a valid calibration.
+fn finish_doc(doc: &toml::Table, origin: &str) -> Result<String, CalibrationError> {
+    let out = toml::to_string(doc).map_err(|e| CalibrationError::Invalid {
+        path: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    crate::calibration::Calibration::from_toml_str(&out, origin)?;
+    Ok(out)
+}
+
 /// Set `colours.NAME.min/max` for each fit in the TOML text of a
 /// calibration file, keeping every other section and key (unknown ones
 /// too). The result is checked to be a valid calibration. `origin` names the
@@ -269,45 +305,19 @@ pub fn set_colours_in_toml(
     fits: &BTreeMap<ColourName, ColourFit>,
     origin: &str,
 ) -> Result<String, CalibrationError> {
-    let mut doc: toml::Table =
-        text.parse()
-            .map_err(|e: toml::de::Error| CalibrationError::Parse {
-                path: origin.to_string(),
-                message: e.to_string(),
-            })?;
+    let mut doc = parse_doc(text, origin)?;
     // the file must be a valid calibration before we touch it
     crate::calibration::Calibration::from_toml_str(text, origin)?;
-    let colours = doc
-        .entry("colours")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let colours = colours
-        .as_table_mut()
-        .ok_or_else(|| CalibrationError::Invalid {
-            path: origin.to_string(),
-            message: "`colours` is not a table".into(),
-        })?;
+    let colours = table_entry(&mut doc, "colours", "colours", origin)?;
     for (c, fit) in fits {
-        let entry = colours
-            .entry(c.name())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let t = entry
-            .as_table_mut()
-            .ok_or_else(|| CalibrationError::Invalid {
-                path: origin.to_string(),
-                message: format!("`colours.{}` is not a table", c.name()),
-            })?;
+        let t = table_entry(colours, c.name(), &format!("colours.{}", c.name()), origin)?;
         let arr = |v: [u16; 3]| {
             toml::Value::Array(v.iter().map(|&x| toml::Value::Integer(x as i64)).collect())
         };
         t.insert("min".into(), arr(fit.range.min));
         t.insert("max".into(), arr(fit.range.max));
     }
-    let out = toml::to_string(&doc).map_err(|e| CalibrationError::Invalid {
-        path: origin.to_string(),
-        message: e.to_string(),
-    })?;
-    crate::calibration::Calibration::from_toml_str(&out, origin)?;
-    Ok(out)
+    finish_doc(&doc, origin)
 }
 
 /// Set `[lighting] floor_rgb` (the light the thresholds were set under, see
@@ -320,31 +330,13 @@ pub fn set_lighting_in_toml(
     floor_rgb: [f64; 3],
     origin: &str,
 ) -> Result<String, CalibrationError> {
-    let mut doc: toml::Table =
-        text.parse()
-            .map_err(|e: toml::de::Error| CalibrationError::Parse {
-                path: origin.to_string(),
-                message: e.to_string(),
-            })?;
-    let lighting = doc
-        .entry("lighting")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let t = lighting
-        .as_table_mut()
-        .ok_or_else(|| CalibrationError::Invalid {
-            path: origin.to_string(),
-            message: "`lighting` is not a table".into(),
-        })?;
+    let mut doc = parse_doc(text, origin)?;
+    let t = table_entry(&mut doc, "lighting", "lighting", origin)?;
     t.insert(
         "floor_rgb".into(),
         toml::Value::Array(floor_rgb.iter().map(|&v| toml::Value::Float(v)).collect()),
     );
-    let out = toml::to_string(&doc).map_err(|e| CalibrationError::Invalid {
-        path: origin.to_string(),
-        message: e.to_string(),
-    })?;
-    crate::calibration::Calibration::from_toml_str(&out, origin)?;
-    Ok(out)
+    finish_doc(&doc, origin)
 }
 
 #[cfg(test)]

@@ -49,31 +49,12 @@ fn map(img: &image::RgbImage, f: impl Fn([u8; 3]) -> [u8; 3]) -> image::RgbImage
     out
 }
 
-fn noisy(img: &image::RgbImage, sigma: f64, seed: u64) -> image::RgbImage {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut out = img.clone();
-    for p in out.pixels_mut() {
-        for v in p.0.iter_mut() {
-            let (u1, u2) = (next().max(1e-12), next());
-            let n = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
-            *v = (*v as f64 + sigma * n).round().clamp(0.0, 255.0) as u8;
-        }
-    }
-    out
-}
-
 fn variants(img: &image::RgbImage) -> Vec<(String, image::RgbImage)> {
     let scale = |k: f64| map(img, |p| p.map(|v| (v as f64 * k).round().min(255.0) as u8));
     vec![
         ("clean".into(), img.clone()),
-        ("noise 8".into(), noisy(img, 8.0, 1)),
-        ("noise 20".into(), noisy(img, 20.0, 2)),
+        ("noise 8".into(), common::noisy(img, 8.0, 1)),
+        ("noise 20".into(), common::noisy(img, 20.0, 2)),
         ("x0.7".into(), scale(0.7)),
         ("x1.3".into(), scale(1.3)),
         (
@@ -127,13 +108,7 @@ fn coarse_to_fine_matches_a_full_pass_on_drawn_plates() {
     let l = common::label("pitch1.png");
     let cal = common::calibrate(&l, &common::load("pitch1.png"), 2);
     let base = common::load("empty-pitch303.png");
-    let mut s = 12345u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = common::uniform_rng(12345);
     let colour =
         |img: &image::RgbImage, x: f64, y: f64| *img.get_pixel(x.round() as u32, y.round() as u32);
     let src = common::load("pitch1.png");
@@ -174,7 +149,7 @@ fn coarse_to_fine_matches_a_full_pass_on_drawn_plates() {
         }
         let b = [30.0 + next() * 580.0, 30.0 + next() * 420.0];
         disc(&mut img, b, 5.0, ball);
-        let img = noisy(&img, 4.0 + trial as f64 * 0.3, trial);
+        let img = common::noisy(&img, 4.0 + trial as f64 * 0.3, trial);
         let (x, y) = (detect(&cal, &img, true), detect(&cal, &img, false));
         robots_seen += y.robots.len();
         if let Err(e) = same(&x, &y) {

@@ -79,21 +79,13 @@ const LIGHTS: [Light; 8] = [
 ];
 
 fn lit(img: &image::RgbImage, light: Light, seed: u64) -> image::RgbImage {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut gauss = common::gaussian_rng(seed);
     let mut out = img.clone();
     for p in out.pixels_mut() {
         for (k, v) in p.0.iter_mut().enumerate() {
             let mut x = *v as f64 * light.rgb[k];
             if light.noise > 0.0 {
-                let (u1, u2) = (next().max(1e-12), next());
-                x +=
-                    light.noise * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+                x += light.noise * gauss();
             }
             *v = x.round().clamp(0.0, 255.0) as u8;
         }

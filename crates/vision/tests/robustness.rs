@@ -77,25 +77,6 @@ fn scaled(img: &image::RgbImage, k: f64) -> image::RgbImage {
 }
 
 /// Deterministic gaussian noise (xorshift + Box-Muller).
-fn noisy(img: &image::RgbImage, sigma: f64, seed: u64) -> image::RgbImage {
-    let mut s = seed | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut out = img.clone();
-    for p in out.pixels_mut() {
-        for v in p.0.iter_mut() {
-            let (u1, u2) = (next().max(1e-12), next());
-            let n = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
-            *v = (*v as f64 + sigma * n).round().clamp(0.0, 255.0) as u8;
-        }
-    }
-    out
-}
-
 fn jpeg(img: &image::RgbImage, quality: u8) -> image::RgbImage {
     let mut buf = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, quality)
@@ -178,7 +159,7 @@ fn brightness_changes_give_no_wrong_answer() {
 fn gaussian_noise_gives_no_wrong_answer() {
     for (l, img, cal) in frames() {
         for (sigma, seed) in [(8.0, 1), (16.0, 2), (30.0, 3)] {
-            let d = detect(&cal, &noisy(&img, sigma, seed));
+            let d = detect(&cal, &common::noisy(&img, sigma, seed));
             let found = no_wrong_answer(&l, &d, &format!("noise sigma {sigma}"));
             eprintln!(
                 "{} noise {sigma}: {found}/{} robots, mean conf {:.2}",
@@ -448,7 +429,7 @@ fn junk_frames_do_not_panic() {
             }
         }
         // random colours everywhere: whatever is reported is only a hint
-        let noise = noisy(&image::RgbImage::new(w as u32, h as u32), 120.0, 9);
+        let noise = common::noisy(&image::RgbImage::new(w as u32, h as u32), 120.0, 9);
         if let Ok(d) = det.detect_rgb(w, h, noise.as_raw()) {
             assert!(d.robots.iter().all(|r| r.confidence < HINT), "{d:?}");
         }

@@ -262,3 +262,35 @@ pub fn score(l: &Label, d: &Detections) -> Score {
         ball_extra,
     }
 }
+
+/// Uniform numbers in [0, 1) from a seeded xorshift (deterministic tests).
+pub fn uniform_rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed | 1;
+    move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Standard normal numbers (Box-Muller over [`uniform_rng`]).
+pub fn gaussian_rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut next = uniform_rng(seed);
+    move || {
+        let (u1, u2) = (next().max(1e-12), next());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// The frame with gaussian noise of `sigma` added to every channel.
+pub fn noisy(img: &image::RgbImage, sigma: f64, seed: u64) -> image::RgbImage {
+    let mut n = gaussian_rng(seed);
+    let mut out = img.clone();
+    for p in out.pixels_mut() {
+        for v in p.0.iter_mut() {
+            *v = (*v as f64 + sigma * n()).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+    out
+}
