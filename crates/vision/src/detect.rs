@@ -438,6 +438,8 @@ fn windows(
     // around every centroid the plate rules look at (half + 2)
     let dot_r = 8.0 * s;
     let team_reach = half + 2.0 + dot_r;
+    // one coarse marker blob this large is two dots merged
+    let merged_pair = 70.0 * s2;
     for c in [ColourName::Yellow, ColourName::Blue] {
         for b in &coarse[c as usize] {
             if (b.area as f64) < 0.5 * p.centre_area.0 * s2 {
@@ -458,16 +460,15 @@ fn windows(
                         area += m.area as f64;
                     }
                 }
-                if n >= 2 || area >= 70.0 * s2 {
+                if n >= 2 || area >= merged_pair {
                     push(b.cx, b.cy, b.cx, b.cy, team_reach);
                 }
             } else {
                 // the blob may have merged with a centre dot: windows around
-                // the markers near its box (the centre dot is within 1.9
-                // spacings of each of its markers)
-                // (a plate has a second marker within two spacings, or the
-                // two merged into one blob); the window is also within
-                // reach of the blob's box
+                // the markers near its box that have a second marker within
+                // two spacings (or are two merged ones), as a plate's do;
+                // the centre dot is within 1.9 spacings of each of its
+                // markers, and the window also within reach of the box
                 let reach = 1.9 * dd + 3.0;
                 for m in markers.iter().filter(|m| {
                     m.cx >= b.x_min as f64 - reach
@@ -475,7 +476,7 @@ fn windows(
                         && m.cy >= b.y_min as f64 - reach
                         && m.cy <= b.y_max as f64 + reach
                 }) {
-                    let paired = m.area as f64 >= 70.0 * s2
+                    let paired = m.area as f64 >= merged_pair
                         || markers.iter().any(|o| {
                             !std::ptr::eq(*o, *m)
                                 && (o.cx - m.cx).powi(2) + (o.cy - m.cy).powi(2)

@@ -75,7 +75,6 @@ pub struct Segmenter {
     coarse_runs: Vec<Run>,
     /// Region classified at full resolution, one byte per 2 x 2 cell.
     roi: Vec<u8>,
-    roi_w: usize,
     /// Per row, the x intervals classified at full resolution.
     spans: Vec<(u16, u16, u16)>,
     /// The fine pass's rects in whole cells, sorted by x: (x0, y0, x1, y1)
@@ -131,11 +130,7 @@ impl Segmenter {
         smoothing: Smoothing,
         min_area: u32,
     ) {
-        self.runs.clear();
-        if width == 0 || height == 0 || rgb.len() != width * height * 3 {
-            for b in self.blobs.iter_mut() {
-                b.clear();
-            }
+        if !self.start_pass(rgb, width, height) {
             return;
         }
         for (y, &(xs, xe)) in rows.iter().enumerate().take(height) {
@@ -145,9 +140,22 @@ impl Segmenter {
             }
         }
         self.all_components(min_area);
-        for b in self.blobs.iter_mut().flatten() {
-            b.clipped = false;
+    }
+
+    /// Start a full-resolution pass: clear the runs and size the row
+    /// buffers; `false` (and no blobs) for a buffer of the wrong size.
+    fn start_pass(&mut self, rgb: &[u8], width: usize, height: usize) -> bool {
+        self.runs.clear();
+        if width == 0 || height == 0 || rgb.len() != width * height * 3 {
+            for b in self.blobs.iter_mut() {
+                b.clear();
+            }
+            return false;
         }
+        self.vert.resize(width * 3, 0);
+        self.row_rgb.resize(width * 3, 0);
+        self.row_cls.resize(width + 8, 0);
+        true
     }
 
     /// Coarse pass of coarse-to-fine segmentation: for every 2 x 2 block
@@ -249,15 +257,10 @@ impl Segmenter {
         min_area: u32,
         check_side: u32,
     ) {
-        self.runs.clear();
-        if width == 0 || height == 0 || rgb.len() != width * height * 3 {
-            for b in self.blobs.iter_mut() {
-                b.clear();
-            }
+        if !self.start_pass(rgb, width, height) {
             return;
         }
         let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
-        self.roi_w = cw;
         self.roi.clear();
         self.roi.resize(cw * ch, 0);
         for &(x0, y0, x1, y1) in rects {
@@ -358,7 +361,8 @@ impl Segmenter {
         }
     }
 
-    /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`.
+    /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`
+    /// (buffers sized by [`Segmenter::start_pass`]).
     #[allow(clippy::too_many_arguments)]
     fn classify_span(
         &mut self,
@@ -372,9 +376,6 @@ impl Segmenter {
         smoothing: Smoothing,
     ) {
         let stride = width * 3;
-        self.vert.resize(stride, 0);
-        self.row_rgb.resize(stride, 0);
-        self.row_cls.resize(width + 8, 0);
         let (a, b) = (xs * 3, xe * 3);
         let cur = &rgb[y * stride..(y + 1) * stride];
         let row: &[u8] = match smoothing {
