@@ -1,7 +1,7 @@
 //! Coarse-to-fine at work on one labelled frame: wall time per detection
 //! over N runs (env N, default 2000), the full-resolution windows and how
 //! many pixels they cover; COUNT=1 prints coarse blob counts per colour,
-//! SHOW=1 every window; `full` as second argument runs one full pass instead.
+//! SHOW=1 every window, PNG=out.png the frame with the windows drawn; `full` as second argument runs one full pass instead.
 //! `cargo run --release -p vision --example windows -- pitch1.png [full]`
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -49,6 +49,23 @@ fn main() {
         for w in d.windows() {
             println!("  window {:?} {}x{}", w, w.2 - w.0 + 1, w.3 - w.1 + 1);
         }
+    }
+    if let Ok(out) = std::env::var("PNG") {
+        // the frame with every window's outline drawn in white
+        let mut im = img.clone();
+        let (w, h) = (im.width() as usize, im.height() as usize);
+        for &(x0, y0, x1, y1) in d.windows() {
+            let (x1, y1) = (x1.min(w - 1), y1.min(h - 1));
+            for x in x0..=x1 {
+                im.put_pixel(x as u32, y0 as u32, image::Rgb([255, 255, 255]));
+                im.put_pixel(x as u32, y1 as u32, image::Rgb([255, 255, 255]));
+            }
+            for y in y0..=y1 {
+                im.put_pixel(x0 as u32, y as u32, image::Rgb([255, 255, 255]));
+                im.put_pixel(x1 as u32, y as u32, image::Rgb([255, 255, 255]));
+            }
+        }
+        im.save(&out).expect("writing PNG");
     }
     println!(
         "{:.1} us per frame, windows {} fine px {}",

@@ -6,6 +6,15 @@ use crate::calibration::{Calibration, ColourName, HsvRange};
 
 /// OpenCV-scale HSV of an 8-bit RGB pixel: H 0..180 (degrees / 2), S and V
 /// 0..255, as `cv2.cvtColor(.., COLOR_BGR2HSV)` computes it.
+///
+/// In integers: the hue in OpenCV units is `30 (a - b) / d` plus 0, 60 or
+/// 120 (by the largest channel) plus 180 when negative, rounded half up;
+/// the same as OpenCV's floating-point formula rounded (kept in the tests)
+/// (a quotient with a denominator of at most 255 is either a half-integer
+/// exactly, which single precision holds, or at least 1/510 away from one,
+/// far beyond its rounding error). Checked for every 8-bit colour in the
+/// tests.
+#[inline]
 pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> [u16; 3] {
     let (r, g, b) = (r as i32, g as i32, b as i32);
     let v = r.max(g).max(b);
@@ -13,17 +22,21 @@ pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> [u16; 3] {
     let d = v - min;
     let s = if v == 0 { 0 } else { (255 * d + v / 2) / v };
     let h = if d == 0 {
-        0.0
-    } else if v == r {
-        60.0 * (g - b) as f32 / d as f32
-    } else if v == g {
-        120.0 + 60.0 * (b - r) as f32 / d as f32
+        0
     } else {
-        240.0 + 60.0 * (r - g) as f32 / d as f32
+        // h = p / d in OpenCV units, p >= 0
+        let p = if v == r {
+            let n = 30 * (g - b);
+            if n < 0 { n + 180 * d } else { n }
+        } else if v == g {
+            60 * d + 30 * (b - r)
+        } else {
+            120 * d + 30 * (r - g)
+        };
+        // round half up, then 180 wraps to 0
+        ((2 * p + d) / (2 * d)) % 180
     };
-    let h = if h < 0.0 { h + 360.0 } else { h };
-    let h = ((h / 2.0).round() as u16) % 180;
-    [h, s as u16, v as u16]
+    [h as u16, s as u16, v as u16]
 }
 
 /// Bit of a colour in a class mask.
@@ -48,7 +61,7 @@ const COARSE_VOTES: u8 = 4;
 /// The 5-bit table: a class is in a bin when at least `COARSE_VOTES` of
 /// its eight 6-bit bins have it (a majority: about as strict as the full
 /// table, without its finer edges).
-fn coarse_table(table: &[u8]) -> Box<[u8]> {
+fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_SIZE]> {
     let mut counts = vec![[0u8; 5]; COARSE_SIZE];
     let levels = 1usize << LUT_BITS;
     for ri in 0..levels {
@@ -62,15 +75,14 @@ fn coarse_table(table: &[u8]) -> Box<[u8]> {
             }
         }
     }
-    counts
-        .iter()
-        .map(|c| {
-            c.iter().enumerate().fold(
-                0u8,
-                |m, (k, &n)| if n >= COARSE_VOTES { m | (1 << k) } else { m },
-            )
-        })
-        .collect()
+    let mut out = Box::new([0u8; COARSE_SIZE]);
+    for (o, c) in out.iter_mut().zip(&counts) {
+        *o = c.iter().enumerate().fold(
+            0u8,
+            |m, (k, &n)| if n >= COARSE_VOTES { m | (1 << k) } else { m },
+        );
+    }
+    out
 }
 
 /// RGB -> class mask (a bit per [`ColourName`], see [`colour_bit`]); the
@@ -78,11 +90,11 @@ fn coarse_table(table: &[u8]) -> Box<[u8]> {
 /// several classes. 256 KiB, rebuilt whenever the thresholds change.
 #[derive(Clone)]
 pub struct ColourLut {
-    table: Box<[u8]>,
+    table: Box<[u8; LUT_SIZE]>,
     /// 32 x 32 x 32 (32 KiB, stays in the first-level cache): each bin has
     /// the classes of most of its 2 x 2 x 2 bins of `table`, for the coarse
     /// pass of coarse-to-fine segmentation.
-    coarse: Box<[u8]>,
+    coarse: Box<[u8; COARSE_SIZE]>,
     ranges: [HsvRange; 5],
 }
 
@@ -119,7 +131,10 @@ impl ColourLut {
     /// white line must stay grey, not turn cyan). Gains of exactly 1 give
     /// the table of [`ColourLut::from_ranges`].
     pub fn compensated(ranges: [HsvRange; 5], gains: [f64; 3]) -> Self {
-        let mut table = vec![0u8; LUT_SIZE].into_boxed_slice();
+        let mut table: Box<[u8; LUT_SIZE]> = vec![0u8; LUT_SIZE]
+            .into_boxed_slice()
+            .try_into()
+            .expect("LUT_SIZE entries");
         let half = (1u32 << SHIFT) / 2;
         let levels = 1usize << LUT_BITS;
         let top = levels - 1;
@@ -192,6 +207,43 @@ impl ColourLut {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`rgb_to_hsv`] as OpenCV's floating-point formula states it (the
+    /// reference the integer version is tested against).
+    fn rgb_to_hsv_float(r: u8, g: u8, b: u8) -> [u16; 3] {
+        let (r, g, b) = (r as i32, g as i32, b as i32);
+        let v = r.max(g).max(b);
+        let min = r.min(g).min(b);
+        let d = v - min;
+        let s = if v == 0 { 0 } else { (255 * d + v / 2) / v };
+        let h = if d == 0 {
+            0.0
+        } else if v == r {
+            60.0 * (g - b) as f32 / d as f32
+        } else if v == g {
+            120.0 + 60.0 * (b - r) as f32 / d as f32
+        } else {
+            240.0 + 60.0 * (r - g) as f32 / d as f32
+        };
+        let h = if h < 0.0 { h + 360.0 } else { h };
+        let h = ((h / 2.0).round() as u16) % 180;
+        [h, s as u16, v as u16]
+    }
+
+    #[test]
+    fn integer_hsv_equals_the_floating_point_formula_for_every_colour() {
+        for r in 0..=255u8 {
+            for g in 0..=255u8 {
+                for b in 0..=255u8 {
+                    assert_eq!(
+                        rgb_to_hsv(r, g, b),
+                        rgb_to_hsv_float(r, g, b),
+                        "rgb {r} {g} {b}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn hsv_matches_opencv_reference_values() {

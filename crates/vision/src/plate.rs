@@ -5,7 +5,7 @@ use crate::calibration::{ColourName, HsvRange};
 use crate::colour::rgb_to_hsv;
 use crate::detect::{Scene, angle_diff_deg, centroid, dist, screen_angle_deg, wrap_deg};
 use crate::frame::RgbFrame;
-use crate::segment::Blob;
+use crate::segment::{Blob, MaskRegions};
 use crate::types::{RobotDetection, Role, Team};
 
 /// A robot candidate considered by the detector (exposed for diagnostics).
@@ -48,6 +48,9 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
     let dd = scene.dd();
     let mut cands = Vec::new();
     let mut resegmented = 0usize;
+    // re-segmentation scratch
+    let (mut win_rgb, mut masks) = (Vec::new(), Vec::new());
+    let (mut regions, mut found) = (MaskRegions::default(), Vec::new());
     for team in Team::ALL {
         let colour = match team {
             Team::Yellow => ColourName::Yellow,
@@ -87,7 +90,7 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
                 // line under the plate, the plate itself): split them
                 // with stricter thresholds inside the window
                 let win = window_rect(cc, half + 2.0, w, h);
-                let mut win_hsv: Option<Vec<[u16; 3]>> = None;
+                let mut have_rgb = false;
                 for (colour, list) in [(ColourName::Pink, &pinks), (ColourName::Green, &greens)] {
                     let big = scene.col(colour).iter().any(|b| {
                         !scene.sized(b, p.marker_area)
@@ -100,18 +103,29 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
                     if !big {
                         continue;
                     }
-                    let range = scene.cal.colour(colour);
-                    if win_hsv.is_none() {
+                    if !have_rgb {
                         resegmented += 1;
-                        win_hsv = Some(window_hsv(&scene.frame, win));
+                        window_rgb(&scene.frame, win, &mut win_rgb);
+                        have_rgb = true;
                     }
-                    let hsv = win_hsv.as_deref().unwrap_or(&[]);
-                    for k in 1..=4u16 {
-                        let mut r = range;
+                    // the stricter ranges, level k at bit k - 1: each
+                    // raises the S and V minimums by a further fifth and
+                    // tenth of their room below 255
+                    let base = scene.cal.colour(colour);
+                    let levels: [HsvRange; RESEG_LEVELS] = std::array::from_fn(|i| {
+                        let k = i as u16 + 1;
+                        let mut r = base;
                         r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
                         r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
-                        let local: Vec<Blob> = local_blobs(hsv, win, r, colour)
-                            .into_iter()
+                        r
+                    });
+                    level_masks(&win_rgb, &levels, &mut masks);
+                    regions.encode(&masks, win.2 + 1 - win.0, win.0, win.1);
+                    for k in 0..RESEG_LEVELS {
+                        regions.blobs(1 << k, colour, &mut found);
+                        let local: Vec<Blob> = found
+                            .iter()
+                            .copied()
                             .filter(|b| scene.sized(b, p.marker_area))
                             .chain(list.iter().copied().filter(|b| !intersects(b, win)))
                             .collect();
@@ -423,94 +437,43 @@ fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool 
         && (b.y_min as usize) <= y1
 }
 
-/// HSV of the 3 x 3 binomial-smoothed pixels of a small rectangle, row by
-/// row (computed directly, no lookup table), for re-segmenting a plate's
-/// window at several thresholds.
-fn window_hsv(
-    frame: &RgbFrame<'_>,
-    (x0, y0, x1, y1): (usize, usize, usize, usize),
-) -> Vec<[u16; 3]> {
-    let (w, h) = (frame.width(), frame.height());
-    let data = frame.data();
-    let px = |x: usize, y: usize, ch: usize| data[(y * w + x) * 3 + ch] as u32;
-    let mut out = Vec::with_capacity((x1 + 1 - x0) * (y1 + 1 - y0));
-    for y in y0..=y1 {
-        let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for x in x0..=x1 {
-            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let mut rgb = [0u8; 3];
-            for (ch, o) in rgb.iter_mut().enumerate() {
-                let row = |yy: usize| px(xa, yy, ch) + 2 * px(x, yy, ch) + px(xb, yy, ch);
-                *o = ((row(ya) + 2 * row(y) + row(yb) + 8) >> 4) as u8;
-            }
-            out.push(rgb_to_hsv(rgb[0], rgb[1], rgb[2]));
-        }
-    }
-    out
+/// Stricter thresholds tried when re-segmenting a plate's window.
+const RESEG_LEVELS: usize = 4;
+
+/// The 3 x 3 binomial-smoothed pixels of a small rectangle, row by row,
+/// for re-segmenting a plate's window at several thresholds.
+fn window_rgb(frame: &RgbFrame<'_>, win: (usize, usize, usize, usize), out: &mut Vec<[u8; 3]>) {
+    out.clear();
+    out.reserve((win.2 + 1 - win.0) * (win.3 + 1 - win.1));
+    for_smoothed(frame, win, |_, _, rgb| out.push(rgb));
 }
 
-/// Blobs of one colour range in a rectangle whose HSV is `hsv` (from
-/// [`window_hsv`]), joined 8-connected by flood fill.
-fn local_blobs(
-    hsv: &[[u16; 3]],
-    (x0, y0, x1, y1): (usize, usize, usize, usize),
-    range: HsvRange,
-    colour: ColourName,
-) -> Vec<Blob> {
-    let (rw, rh) = (x1 + 1 - x0, y1 + 1 - y0);
-    if hsv.len() != rw * rh {
-        return Vec::new();
-    }
-    let mut mask: Vec<bool> = hsv
-        .iter()
-        .map(|&[h, s, v]| range.contains(h, s, v))
-        .collect();
-    let mut blobs = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..mask.len() {
-        if !mask[start] {
-            continue;
+/// Per pixel of `rgb`, bit `k` set when the pixel's HSV is in `levels[k]`.
+/// The levels differ only in their S and V minimums (which do not fall
+/// from one level to the next): the hue and the maximums are checked once,
+/// and a pixel darker than the first level's V minimum is in none (checked
+/// before its hue and saturation are computed).
+fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec<u8>) {
+    let v_min = levels[0].min[2];
+    let hue = HsvRange {
+        min: [levels[0].min[0], 0, 0],
+        max: levels[0].max,
+    };
+    let s_mins = levels.map(|l| l.min[1]);
+    let v_mins = levels.map(|l| l.min[2]);
+    out.clear();
+    out.extend(rgb.iter().map(|&[r, g, b]| {
+        if (r.max(g).max(b) as u16) < v_min {
+            return 0;
         }
-        mask[start] = false;
-        stack.push(start);
-        let (mut area, mut sx, mut sy) = (0u32, 0usize, 0usize);
-        let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
-        while let Some(i) = stack.pop() {
-            let (lx, ly) = (i % rw, i / rw);
-            area += 1;
-            sx += lx;
-            sy += ly;
-            bx0 = bx0.min(lx);
-            by0 = by0.min(ly);
-            bx1 = bx1.max(lx);
-            by1 = by1.max(ly);
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
-                    let (nx, ny) = (lx as i64 + dx, ly as i64 + dy);
-                    if nx >= 0 && ny >= 0 && (nx as usize) < rw && (ny as usize) < rh {
-                        let j = ny as usize * rw + nx as usize;
-                        if mask[j] {
-                            mask[j] = false;
-                            stack.push(j);
-                        }
-                    }
-                }
-            }
+        let [h, s, v] = rgb_to_hsv(r, g, b);
+        if !hue.contains(h, s, v) {
+            return 0;
         }
-        blobs.push(Blob {
-            colour,
-            area,
-            cx: x0 as f64 + sx as f64 / area as f64,
-            cy: y0 as f64 + sy as f64 / area as f64,
-            x_min: (x0 + bx0) as u16,
-            y_min: (y0 + by0) as u16,
-            x_max: (x0 + bx1) as u16,
-            y_max: (y0 + by1) as u16,
-            clipped: false,
-        });
-    }
-    blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
-    blobs
+        (0..RESEG_LEVELS).fold(0u8, |m, k| {
+            m | (((s >= s_mins[k]) & (v >= v_mins[k])) as u8) << k
+        })
+    }));
 }
 
 /// A dot's centre refined from the frame's pixels around its blob: a
@@ -672,8 +635,8 @@ impl DotWeight {
 }
 
 /// Calls `f(x, y, rgb)` for each pixel of a small inclusive rectangle with
-/// its 3 x 3 binomial-smoothed colour (the same values as [`window_hsv`]
-/// smooths, computed separably).
+/// its 3 x 3 binomial-smoothed colour (computed separably; the values a
+/// full-resolution pass classifies).
 fn for_smoothed(
     frame: &RgbFrame<'_>,
     (x0, y0, x1, y1): (usize, usize, usize, usize),

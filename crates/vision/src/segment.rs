@@ -215,6 +215,7 @@ impl Segmenter {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
             components(
                 &self.coarse_runs,
+                colour_bit(c),
                 c,
                 1,
                 &mut self.crun,
@@ -435,6 +436,7 @@ impl Segmenter {
             let mut out = std::mem::take(&mut self.blobs[i]);
             components(
                 &self.runs,
+                colour_bit(c),
                 c,
                 min_area,
                 &mut self.crun,
@@ -447,11 +449,14 @@ impl Segmenter {
     }
 }
 
-/// Union-find over the `runs` (row order, then x order) that contain
-/// colour `c` (8-connected); blobs of at least `min_area` pixels to `out`,
-/// largest first.
+/// Union-find over the `runs` (row order, then x order) whose mask has
+/// `bit` (8-connected); blobs of at least `min_area` pixels, labelled
+/// colour `c`, to `out`, largest first (equal areas in the order of their
+/// first pixel, row by row).
+#[allow(clippy::too_many_arguments)]
 fn components(
     runs: &[Run],
+    bit: u8,
     c: ColourName,
     min_area: u32,
     crun: &mut Vec<(u16, u16, u16)>,
@@ -460,7 +465,6 @@ fn components(
     out: &mut Vec<Blob>,
 ) {
     out.clear();
-    let bit = colour_bit(c);
     // merge horizontally adjacent runs holding the bit: (y, x0, x1)
     crun.clear();
     for r in runs.iter().filter(|r| r.mask & bit != 0) {
@@ -562,6 +566,46 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
         // keep the smaller index as root: roots stay first in their set
         let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
         parent[hi as usize] = lo;
+    }
+}
+
+/// Connected components of a small rectangle of per-pixel bit masks (one
+/// bit per threshold level, say), for re-segmenting a window several ways
+/// at the cost of one run-length encoding.
+#[derive(Debug, Default)]
+pub(crate) struct MaskRegions {
+    runs: Vec<Run>,
+    crun: Vec<(u16, u16, u16)>,
+    parent: Vec<u32>,
+    acc: Vec<Acc>,
+}
+
+impl MaskRegions {
+    /// Run-length encode `masks` (`rw` pixels a row, row-major), whose
+    /// first pixel is frame pixel `(x0, y0)`.
+    pub fn encode(&mut self, masks: &[u8], rw: usize, x0: usize, y0: usize) {
+        self.runs.clear();
+        if rw == 0 {
+            return;
+        }
+        for (i, row) in masks.chunks_exact(rw).enumerate() {
+            run_length(row, x0, (y0 + i) as u16, &mut self.runs);
+        }
+    }
+
+    /// The 8-connected blobs of the pixels whose mask has `bit`, labelled
+    /// colour `c`, largest first (as [`Segmenter`]'s blobs).
+    pub fn blobs(&mut self, bit: u8, c: ColourName, out: &mut Vec<Blob>) {
+        components(
+            &self.runs,
+            bit,
+            c,
+            1,
+            &mut self.crun,
+            &mut self.parent,
+            &mut self.acc,
+            out,
+        );
     }
 }
 
