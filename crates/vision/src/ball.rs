@@ -15,7 +15,7 @@
 //! ball itself): only dots of a size comparable with the candidate count.
 
 use crate::calibration::ColourName;
-use crate::detect::{Scene, centroid, dist};
+use crate::detect::{DetectorParams, Scene, centroid, dist, sized};
 use crate::plate::PlateCandidate;
 use crate::segment::Blob;
 use crate::types::{BallDetection, RobotDetection};
@@ -94,6 +94,19 @@ impl PlateSquare {
     }
 }
 
+/// The ball's own rules: ball-sized, whole, about as wide as high, at
+/// least 5 px (at 640 x 480) across and mostly filled.
+pub(crate) fn ball_shaped(b: &Blob, p: &DetectorParams, s: f64) -> bool {
+    let (lo, hi) = (
+        b.width().min(b.height()) as f64,
+        b.width().max(b.height()) as f64,
+    );
+    sized(b, p.ball_area, p, s)
+        && lo >= p.ball_min_side_px * s
+        && hi <= 2.0 * lo
+        && b.fill() >= 0.55
+}
+
 /// The ball of the frame, if one is seen: the largest red blob on the pitch
 /// that is ball-sized and shaped, not on a plate candidate's square or a
 /// robot's plate (pink markers overlap red thresholds), not one of a group
@@ -122,14 +135,7 @@ pub(crate) fn find(
     scene
         .col(ColourName::Red)
         .iter()
-        .filter(|b| scene.sized(b, p.ball_area) && !b.clipped)
-        .filter(|b| {
-            let (lo, hi) = (
-                b.width().min(b.height()) as f64,
-                b.width().max(b.height()) as f64,
-            );
-            lo >= p.ball_min_side_px * s && hi <= 2.0 * lo && b.fill() >= 0.55
-        })
+        .filter(|b| ball_shaped(b, p, s))
         .filter(|b| !on_plate(centroid(b)))
         .filter(|b| {
             // one of a group of dots (a plate whose centre dot was not

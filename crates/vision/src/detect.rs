@@ -177,6 +177,8 @@ pub struct Detector {
     lighting: crate::adapt::Lighting,
     /// Full-resolution windows of the last frame (scratch).
     rects: Vec<(usize, usize, usize, usize)>,
+    /// Red blobs of the fine pass's first region (scratch).
+    red: Vec<Blob>,
     geometries: HashMap<(usize, usize), FrameGeometry>,
     seg: Segmenter,
     candidates: Vec<PlateCandidate>,
@@ -232,16 +234,21 @@ impl Scene<'_> {
     }
     /// Is the blob of a dot's or ball's size (`range` in 640 x 480 px of
     /// area), compact and not cut off by the classified region?
-    pub fn sized(&self, b: &Blob, (lo, hi): (f64, f64)) -> bool {
-        let a = b.area as f64;
-        let max_side = self.max_side();
-        a >= lo * self.s2
-            && a <= hi * self.s2
-            && (b.width() as f64) <= max_side
-            && (b.height() as f64) <= max_side
-            && b.fill() >= 0.3
-            && !b.clipped
+    pub fn sized(&self, b: &Blob, range: (f64, f64)) -> bool {
+        sized(b, range, self.params, self.s)
     }
+}
+
+/// [`Scene::sized`] for a frame of linear scale `s`.
+pub(crate) fn sized(b: &Blob, (lo, hi): (f64, f64), p: &DetectorParams, s: f64) -> bool {
+    let a = b.area as f64;
+    let max_side = p.max_blob_side_px * s;
+    a >= lo * s * s
+        && a <= hi * s * s
+        && (b.width() as f64) <= max_side
+        && (b.height() as f64) <= max_side
+        && b.fill() >= 0.3
+        && !b.clipped
 }
 
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -263,6 +270,7 @@ impl Detector {
             lut: ColourLut::new(cal),
             lighting: crate::adapt::Lighting::new(cal),
             rects: Vec::new(),
+            red: Vec::new(),
             cal: cal.clone(),
             params,
             geometries: HashMap::new(),
@@ -362,19 +370,34 @@ impl Detector {
         let gains = self.lighting.measure(frame, &fg.rows);
         if p.coarse_to_fine {
             let lut = self.lighting.lut(&self.lut, gains);
-            self.seg.coarse(frame.data(), w, h, &fg.rows, lut);
+            let check_side = (p.max_blob_side_px * s).ceil() as u32;
+            // the smallest coarse blob `windows` looks at
+            let m = CoarseMinimums::new(p, s2);
+            let coarse_min = m.team.min(m.marker).min(m.red).floor().max(1.0) as u32;
+            self.seg
+                .coarse(frame.data(), w, h, &fg.rows, lut, coarse_min);
             windows(&self.seg.coarse_blobs, p, s, &mut self.rects);
-            self.seg.fine(
-                frame.data(),
+            let (rows, data) = (&fg.rows, frame.data());
+            self.seg
+                .fine(data, w, h, rows, &self.rects, lut, p.smoothing);
+            // then the reach of the ball's rules around the red blobs
+            // that can be the ball
+            let mut red = std::mem::take(&mut self.red);
+            self.seg.region_colour_blobs(
+                ColourName::Red,
                 w,
                 h,
-                &fg.rows,
-                &self.rects,
-                self.lighting.lut(&self.lut, gains),
-                p.smoothing,
+                rows,
                 min_area,
-                (p.max_blob_side_px * s).ceil() as u32,
+                check_side,
+                &mut red,
             );
+            let first = self.rects.len();
+            ball_windows(&red, fg, p, s, &mut self.rects);
+            self.red = red;
+            self.seg
+                .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
+            self.seg.region_blobs(w, h, rows, min_area, check_side);
         } else {
             self.seg.segment(
                 frame.data(),
@@ -400,6 +423,29 @@ impl Detector {
         let ball = ball::find(&scene, &cands, &robots);
         self.candidates = cands;
         Ok(Detections { robots, ball })
+    }
+}
+
+/// The smallest coarse blobs (full-resolution pixels of area) that
+/// [`windows`] looks at.
+struct CoarseMinimums {
+    /// A centre dot: half the smallest centre-dot area.
+    team: f64,
+    /// A marker: three coarse cells or more (one or two cells are
+    /// interference specks and fringes; a dot of the smallest marker size
+    /// covers three).
+    marker: f64,
+    /// The ball: half its smallest area.
+    red: f64,
+}
+
+impl CoarseMinimums {
+    fn new(p: &DetectorParams, s2: f64) -> Self {
+        CoarseMinimums {
+            team: 0.5 * p.centre_area.0 * s2,
+            marker: (2.4 * p.marker_area.0 * s2).max(12.0 * s2),
+            red: 0.5 * p.ball_area.0 * s2,
+        }
     }
 }
 
@@ -429,10 +475,11 @@ fn windows(
             (y1 + r).max(0.0) as usize,
         ));
     };
+    let min = CoarseMinimums::new(p, s2);
     let markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
         .iter()
         .chain(&coarse[ColourName::Green as usize])
-        .filter(|m| (m.area as f64) >= (1.5 * p.marker_area.0 * s2).min(8.0 * s2))
+        .filter(|m| (m.area as f64) >= min.marker)
         .collect();
     // whole dots (up to about 8 px from their centroid at 640 x 480)
     // around every centroid the plate rules look at (half + 2)
@@ -442,7 +489,7 @@ fn windows(
     let merged_pair = 70.0 * s2;
     for c in [ColourName::Yellow, ColourName::Blue] {
         for b in &coarse[c as usize] {
-            if (b.area as f64) < 0.5 * p.centre_area.0 * s2 {
+            if (b.area as f64) < min.team {
                 continue;
             }
             let big = b.width() as f64 > max_side + 4.0 || b.height() as f64 > max_side + 4.0;
@@ -501,11 +548,11 @@ fn windows(
             }
         }
     }
-    let ball_reach = 2.8 * dd + dot_r;
+    // red blobs: the blob itself first (see `ball_windows` for the rest)
     for b in &coarse[ColourName::Red as usize] {
         // the ball's own rules, loosely: size, thickness, shape, fill
         let (bw, bh) = (b.width() as f64, b.height() as f64);
-        if (b.area as f64) < 0.5 * p.ball_area.0 * s2
+        if (b.area as f64) < min.red
             || bw.min(bh) < p.ball_min_side_px * s - 3.0
             || bw.max(bh) > max_side + 4.0
             || bw.max(bh) > 3.0 * bw.min(bh)
@@ -513,7 +560,51 @@ fn windows(
         {
             continue;
         }
-        push(b.cx, b.cy, b.cx, b.cy, ball_reach);
+        push(
+            b.x_min as f64,
+            b.y_min as f64,
+            b.x_max as f64,
+            b.y_max as f64,
+            BALL_MARGIN_PX * s,
+        );
+    }
+}
+
+/// Margin around a coarse red blob's box classified at full resolution
+/// to see the blob itself (a blob cut by it is looked at further anyway).
+const BALL_MARGIN_PX: f64 = 4.0;
+
+/// Full-resolution windows, the reach of the ball's group-of-dots rule
+/// plus a dot, around every red blob of the fine pass that can be the ball
+/// by its own rules (size, shape, fill, on the pitch) or that the region
+/// cut (its whole may be a ball; a blob of dot size lies within the window
+/// around any of its points).
+fn ball_windows(
+    red: &[Blob],
+    fg: &FrameGeometry,
+    p: &DetectorParams,
+    s: f64,
+    out: &mut Vec<(usize, usize, usize, usize)>,
+) {
+    let reach = 2.8 * p.dot_distance_px * s + 8.0 * s;
+    for b in red {
+        let whole = Blob {
+            clipped: false,
+            ..*b
+        };
+        let could_be = if b.clipped {
+            true
+        } else {
+            ball::ball_shaped(&whole, p, s) && fg.on_pitch(centroid(b))
+        };
+        if could_be {
+            out.push((
+                (b.cx - reach).max(0.0) as usize,
+                (b.cy - reach).max(0.0) as usize,
+                (b.cx + reach).max(0.0) as usize,
+                (b.cy + reach).max(0.0) as usize,
+            ));
+        }
     }
 }
 

@@ -449,29 +449,38 @@ fn window_rgb(frame: &RgbFrame<'_>, win: (usize, usize, usize, usize), out: &mut
 }
 
 /// Per pixel of `rgb`, bit `k` set when the pixel's HSV is in `levels[k]`.
-/// The levels differ only in their S and V minimums (which do not fall
-/// from one level to the next): the hue and the maximums are checked once,
-/// and a pixel darker than the first level's V minimum is in none (checked
-/// before its hue and saturation are computed).
+/// The levels differ only in their S and V minimums, which do not fall
+/// from one level to the next. A pixel's S is `floor((255 d + v / 2) / v)`
+/// (see [`rgb_to_hsv`]), so `S >= k` is `255 d + v / 2 >= k v`: the S and V
+/// bounds are checked without a division, and the hue is computed only for
+/// pixels in the first level's S and V bounds.
 fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec<u8>) {
-    let v_min = levels[0].min[2];
+    let first = levels[0];
     let hue = HsvRange {
-        min: [levels[0].min[0], 0, 0],
-        max: levels[0].max,
+        min: [first.min[0], 0, 0],
+        max: [first.max[0], 255, 255],
     };
-    let s_mins = levels.map(|l| l.min[1]);
-    let v_mins = levels.map(|l| l.min[2]);
+    let (s_max, v_max) = (first.max[1] as u32, first.max[2] as u32);
+    let s_mins = levels.map(|l| l.min[1] as u32);
+    let v_mins = levels.map(|l| l.min[2] as u32);
     out.clear();
     out.extend(rgb.iter().map(|&[r, g, b]| {
-        if (r.max(g).max(b) as u16) < v_min {
+        let v = r.max(g).max(b) as u32;
+        if v < v_mins[0] || v > v_max || v == 0 {
             return 0;
         }
-        let [h, s, v] = rgb_to_hsv(r, g, b);
-        if !hue.contains(h, s, v) {
+        let d = v - r.min(g).min(b) as u32;
+        let n = 255 * d + v / 2;
+        // S >= s_mins[0] and S <= s_max
+        if n < s_mins[0] * v || n >= (s_max + 1) * v {
+            return 0;
+        }
+        let [h, _, _] = rgb_to_hsv(r, g, b);
+        if !hue.contains(h, 0, 0) {
             return 0;
         }
         (0..RESEG_LEVELS).fold(0u8, |m, k| {
-            m | (((s >= s_mins[k]) & (v >= v_mins[k])) as u8) << k
+            m | (((n >= s_mins[k] * v) & (v >= v_mins[k])) as u8) << k
         })
     }));
 }
@@ -645,29 +654,140 @@ fn for_smoothed(
     let (w, h) = (frame.width(), frame.height());
     let data = frame.data();
     let rw = x1 + 1 - x0;
+    let n = 3 * rw;
     let (ya, yb) = (y0.saturating_sub(1), (y1 + 1).min(h - 1));
-    // horizontal [1 2 1] sums of rows ya..=yb
-    let mut hs = vec![[0u16; 3]; rw * (yb + 1 - ya)];
-    for y in ya..=yb {
+    // horizontal [1 2 1] sums of rows ya..=yb, 3 values a pixel; the
+    // frame's edge pixels stand in for their missing neighbours
+    let (a, b) = (3 * x0, 3 * (x1 + 1));
+    let (la, rb) = (a.saturating_sub(3), (b + 3).min(3 * w));
+    let mut hs = vec![0u16; n * (yb + 1 - ya)];
+    for (y, out) in (ya..=yb).zip(hs.chunks_exact_mut(n)) {
         let row = &data[y * w * 3..(y + 1) * w * 3];
-        for x in x0..=x1 {
-            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let o = &mut hs[(y - ya) * rw + x - x0];
-            for (ch, v) in o.iter_mut().enumerate() {
-                *v = row[xa * 3 + ch] as u16 + 2 * row[x * 3 + ch] as u16 + row[xb * 3 + ch] as u16;
-            }
+        // bytes a..b, with a left and a right neighbour 3 bytes away
+        let left = |i: usize| if i >= 3 { row[i - 3] } else { row[i] };
+        let right = |i: usize| if i + 3 < 3 * w { row[i + 3] } else { row[i] };
+        // the interior, where both neighbours exist
+        let (ia, ib) = (la + 3, rb.saturating_sub(3).max(la + 3));
+        let (ia, ib) = (ia.max(a), ib.min(b).max(ia.max(a)));
+        for (((o, &l), &m), &r) in out[ia - a..ib - a]
+            .iter_mut()
+            .zip(&row[ia - 3..ib - 3])
+            .zip(&row[ia..ib])
+            .zip(&row[ia + 3..ib + 3])
+        {
+            *o = l as u16 + 2 * m as u16 + r as u16;
+        }
+        for i in (a..ia).chain(ib..b) {
+            out[i - a] = left(i) as u16 + 2 * row[i] as u16 + right(i) as u16;
         }
     }
+    let mut rgb_row = vec![0u8; n];
     for y in y0..=y1 {
-        let (ra, rb) = (y.saturating_sub(1) - ya, (y + 1).min(h - 1) - ya);
-        let rm = y - ya;
-        for x in 0..rw {
-            let (a, m, b) = (hs[ra * rw + x], hs[rm * rw + x], hs[rb * rw + x]);
-            let mut rgb = [0u8; 3];
-            for (ch, o) in rgb.iter_mut().enumerate() {
-                *o = ((a[ch] as u32 + 2 * m[ch] as u32 + b[ch] as u32 + 8) >> 4) as u8;
+        let (ra, rm, rb) = (y.saturating_sub(1) - ya, y - ya, (y + 1).min(h - 1) - ya);
+        let (up, mid, down) = (
+            &hs[ra * n..(ra + 1) * n],
+            &hs[rm * n..(rm + 1) * n],
+            &hs[rb * n..(rb + 1) * n],
+        );
+        for (((o, &u), &m), &d) in rgb_row.iter_mut().zip(up).zip(mid).zip(down) {
+            *o = ((u as u32 + 2 * m as u32 + d as u32 + 8) >> 4) as u8;
+        }
+        for (x, p) in rgb_row.chunks_exact(3).enumerate() {
+            f(x0 + x, y, [p[0], p[1], p[2]]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pseudo-random bytes (a fixed xorshift sequence).
+    fn bytes(n: usize, seed: u64) -> Vec<u8> {
+        let mut x = seed | 1;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 24) as u8
+            })
+            .collect()
+    }
+
+    #[test]
+    fn smoothed_window_equals_the_3x3_binomial_with_repeated_edges() {
+        let (w, h) = (23, 17);
+        let data = bytes(w * h * 3, 7);
+        let frame = RgbFrame::new_checked(w, h, &data).unwrap();
+        let px = |x: i64, y: i64, ch: usize| {
+            let (x, y) = (x.clamp(0, w as i64 - 1), y.clamp(0, h as i64 - 1));
+            data[(y as usize * w + x as usize) * 3 + ch] as u32
+        };
+        // windows inside, at every edge and corner, one pixel, whole frame
+        for win in [
+            (3, 4, 10, 9),
+            (0, 0, 5, 5),
+            (17, 11, 22, 16),
+            (0, 5, 22, 6),
+            (8, 0, 8, 16),
+            (22, 16, 22, 16),
+            (0, 0, 22, 16),
+        ] {
+            let mut seen = 0;
+            for_smoothed(&frame, win, |x, y, rgb| {
+                seen += 1;
+                for (ch, &v) in rgb.iter().enumerate() {
+                    let (x, y) = (x as i64, y as i64);
+                    let row = |y| px(x - 1, y, ch) + 2 * px(x, y, ch) + px(x + 1, y, ch);
+                    let want = (row(y - 1) + 2 * row(y) + row(y + 1) + 8) >> 4;
+                    assert_eq!(v as u32, want, "{win:?} at {x},{y} channel {ch}");
+                }
+            });
+            assert_eq!(seen, (win.2 + 1 - win.0) * (win.3 + 1 - win.1));
+        }
+    }
+
+    #[test]
+    fn level_masks_equal_the_ranges_for_every_level() {
+        // ranges of every kind: plain, through hue 0, tight S/V maximums
+        let bases = [
+            HsvRange {
+                min: [140, 60, 80],
+                max: [175, 255, 255],
+            },
+            HsvRange {
+                min: [170, 40, 50],
+                max: [8, 250, 240],
+            },
+            HsvRange {
+                min: [40, 90, 30],
+                max: [80, 200, 220],
+            },
+        ];
+        let rgb: Vec<[u8; 3]> = bytes(60_000 * 3, 11)
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let mut out = Vec::new();
+        for base in bases {
+            let levels: [HsvRange; RESEG_LEVELS] = std::array::from_fn(|i| {
+                let k = i as u16 + 1;
+                let mut r = base;
+                r.min[1] += k * (255 - r.min[1]) / 5;
+                r.min[2] += k * (255 - r.min[2]) / 10;
+                r
+            });
+            level_masks(&rgb, &levels, &mut out);
+            let mut set = 0;
+            for (p, &m) in rgb.iter().zip(&out) {
+                let [h, s, v] = rgb_to_hsv(p[0], p[1], p[2]);
+                for (k, l) in levels.iter().enumerate() {
+                    assert_eq!(m >> k & 1 == 1, l.contains(h, s, v), "{p:?} level {k}");
+                }
+                set += (m != 0) as usize;
             }
-            f(x0 + x, y, rgb);
+            assert!(set > 100, "the test colours reach the ranges: {set}");
         }
     }
 }

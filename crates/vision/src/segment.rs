@@ -68,7 +68,8 @@ pub struct Segmenter {
     row_rgb: Vec<u8>,
     row_cls: Vec<u8>,
     runs: Vec<Run>,
-    crun: Vec<(u16, u16, u16)>,
+    /// Runs split by class bit (see [`split_runs`]).
+    crun: Lists,
     parent: Vec<u32>,
     acc: Vec<Acc>,
     /// Runs of the coarse pass.
@@ -77,9 +78,10 @@ pub struct Segmenter {
     roi: Vec<u8>,
     /// Per row, the x intervals classified at full resolution.
     spans: Vec<(u16, u16, u16)>,
-    /// The fine pass's rects in whole cells, sorted by x: (x0, y0, x1, y1)
-    /// with x1 exclusive and y1 inclusive.
-    rect_order: Vec<(u16, u16, u16, u16)>,
+    /// Per cell row, the x range of cells newly added to the region.
+    new_cells: Vec<(usize, usize)>,
+    /// Cell intervals `[x0, x1)` of one row newly added to the region.
+    intervals: Vec<(u16, u16)>,
     /// Blobs of the last [`Segmenter::segment`] / [`Segmenter::fine`]
     /// call, by colour.
     pub blobs: [Vec<Blob>; 5],
@@ -165,7 +167,8 @@ impl Segmenter {
     /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a
     /// block's sample is at `(2X, 2Y + 0.5)`, its area 4 pixels). A quarter
     /// of the table lookups of a full pass; the point is to find where the
-    /// full-resolution pass is needed.
+    /// full-resolution pass is needed. Blobs smaller than `min_area`
+    /// (full-resolution pixels) are left out.
     pub fn coarse(
         &mut self,
         rgb: &[u8],
@@ -173,6 +176,7 @@ impl Segmenter {
         height: usize,
         rows: &[(u16, u16)],
         lut: &ColourLut,
+        min_area: u32,
     ) {
         self.coarse_runs.clear();
         for b in self.coarse_blobs.iter_mut() {
@@ -211,14 +215,13 @@ impl Segmenter {
             }
             run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
         }
+        split_runs(&self.coarse_runs, &mut self.crun);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
             components(
-                &self.coarse_runs,
-                colour_bit(c),
+                &self.crun[bit_index(c)],
                 c,
-                1,
-                &mut self.crun,
+                min_area.div_ceil(4),
                 &mut self.parent,
                 &mut self.acc,
                 &mut out,
@@ -240,11 +243,8 @@ impl Segmenter {
     /// resolution (with `smoothing`, neighbours read from the whole frame,
     /// so pixels inside the region are classified exactly as a full pass
     /// would) only inside the union of `rects` (inclusive `(x0, y0, x1, y1)`,
-    /// rounded out to 2 x 2 cells) and `rows`, and find the blobs there.
-    /// A blob whose bounding box, one pixel larger, leaves the region
-    /// (within `rows`) may be part of a larger one cut by the region: it is
-    /// marked [`Blob::clipped`] (checked for blobs at most `check_side`
-    /// pixels a side; larger ones are never a dot or a ball anyway).
+    /// rounded out to 2 x 2 cells) and `rows`. [`Segmenter::extend`] adds
+    /// to the region; [`Segmenter::region_blobs`] finds the blobs in it.
     #[allow(clippy::too_many_arguments)]
     pub fn fine(
         &mut self,
@@ -255,111 +255,229 @@ impl Segmenter {
         rects: &[(usize, usize, usize, usize)],
         lut: &ColourLut,
         smoothing: Smoothing,
-        min_area: u32,
-        check_side: u32,
     ) {
+        self.spans.clear();
+        self.roi.clear();
         if !self.start_pass(rgb, width, height) {
             return;
         }
+        self.roi.resize(width.div_ceil(2) * height.div_ceil(2), 0);
+        self.classify_rects(rgb, width, height, rows, rects, lut, smoothing);
+    }
+
+    /// Add `rects` to the region of the last [`Segmenter::fine`] call (same
+    /// frame and arguments): the pixels not yet classified are.
+    #[allow(clippy::too_many_arguments)]
+    pub fn extend(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        rects: &[(usize, usize, usize, usize)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+    ) {
         let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
-        self.roi.clear();
-        self.roi.resize(cw * ch, 0);
-        for &(x0, y0, x1, y1) in rects {
-            if x0 > x1 || y0 > y1 || x0 >= width || y0 >= height {
-                continue;
-            }
-            let (cx0, cx1) = (x0 / 2, x1.min(width - 1) / 2);
-            for cy in y0 / 2..=y1.min(height - 1) / 2 {
-                self.roi[cy * cw + cx0..=cy * cw + cx1].fill(1);
+        if rects.is_empty() || rgb.len() != width * height * 3 || self.roi.len() != cw * ch {
+            return;
+        }
+        let old = std::mem::take(&mut self.runs);
+        let spans_before = self.spans.len();
+        self.classify_rects(rgb, width, height, rows, rects, lut, smoothing);
+        if self.spans.len() == spans_before {
+            // nothing new
+            self.runs = old;
+            return;
+        }
+        // both lists are in row order, then x order: merge them
+        let new = std::mem::take(&mut self.runs);
+        let mut merged = Vec::with_capacity(old.len() + new.len());
+        let (mut i, mut j) = (0, 0);
+        while i < old.len() && j < new.len() {
+            if (old[i].y, old[i].x0) <= (new[j].y, new[j].x0) {
+                merged.push(old[i]);
+                i += 1;
+            } else {
+                merged.push(new[j]);
+                j += 1;
             }
         }
-        // spans: per row, the union of the rects covering it (rounded out
-        // to whole cells), clipped to the crop
-        self.spans.clear();
-        self.rect_order.clear();
-        self.rect_order.extend(
-            rects
-                .iter()
-                .filter(|r| r.0 <= r.2 && r.1 <= r.3 && r.0 < width && r.1 < height)
-                .map(|&(x0, y0, x1, y1)| {
-                    (
-                        (x0 / 2 * 2) as u16,
-                        (y0 / 2 * 2) as u16,
-                        ((x1.min(width - 1) / 2 * 2 + 2).min(width)) as u16,
-                        (y1.min(height - 1) / 2 * 2 + 1) as u16,
-                    )
-                }),
+        merged.extend_from_slice(&old[i..]);
+        merged.extend_from_slice(&new[j..]);
+        self.runs = merged;
+    }
+
+    /// The blobs of the region (of [`Segmenter::fine`] and
+    /// [`Segmenter::extend`]) to [`Segmenter::blobs`]. A blob whose
+    /// bounding box, one pixel larger, leaves the region (within `rows`)
+    /// may be part of a larger one cut by the region: it is marked
+    /// [`Blob::clipped`] (checked for blobs at most `check_side` pixels a
+    /// side; larger ones are never a dot or a ball anyway).
+    pub fn region_blobs(
+        &mut self,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        min_area: u32,
+        check_side: u32,
+    ) {
+        split_runs(&self.runs, &mut self.crun);
+        for (i, c) in ColourName::ALL.into_iter().enumerate() {
+            let mut out = std::mem::take(&mut self.blobs[i]);
+            self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
+            self.blobs[i] = out;
+        }
+    }
+
+    /// As [`Segmenter::region_blobs`], the blobs of one colour, to `out`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn region_colour_blobs(
+        &mut self,
+        c: ColourName,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        min_area: u32,
+        check_side: u32,
+        out: &mut Vec<Blob>,
+    ) {
+        split_runs(&self.runs, &mut self.crun);
+        self.split_colour_blobs(c, width, height, rows, min_area, check_side, out);
+    }
+
+    /// Blobs of colour `c` from the runs already split, clipped marks set.
+    #[allow(clippy::too_many_arguments)]
+    fn split_colour_blobs(
+        &mut self,
+        c: ColourName,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        min_area: u32,
+        check_side: u32,
+        out: &mut Vec<Blob>,
+    ) {
+        components(
+            &self.crun[bit_index(c)],
+            c,
+            min_area,
+            &mut self.parent,
+            &mut self.acc,
+            out,
         );
-        self.rect_order.sort_unstable();
-        for (y, &(xs, xe)) in rows.iter().enumerate().take(height) {
-            let (xs, xe) = (xs, xe.min(width as u16));
-            if xs >= xe {
-                continue;
-            }
-            let y16 = y as u16;
-            let mut open: Option<(u16, u16)> = None;
-            for &(x0, y0, x1, y1) in &self.rect_order {
-                if y16 < y0 || y16 > y1 {
-                    continue;
-                }
-                match open {
-                    Some((a, b)) if x0 <= b => open = Some((a, b.max(x1))),
-                    _ => {
-                        if let Some((a, b)) = open {
-                            let (a, b) = (a.max(xs), b.min(xe));
-                            if a < b {
-                                self.spans.push((y16, a, b));
-                            }
-                        }
-                        open = Some((x0, x1));
-                    }
-                }
-            }
-            if let Some((a, b)) = open {
-                let (a, b) = (a.max(xs), b.min(xe));
-                if a < b {
-                    self.spans.push((y16, a, b));
-                }
-            }
+        let cw = width.div_ceil(2);
+        if self.roi.len() != cw * height.div_ceil(2) {
+            return;
         }
-        let spans = std::mem::take(&mut self.spans);
-        for &(y, a, b) in &spans {
-            self.classify_span(
-                rgb, width, height, y as usize, a as usize, b as usize, lut, smoothing,
-            );
-        }
-        self.spans = spans;
-        self.all_components(min_area);
         // a blob whose box (one pixel larger) reaches a crop pixel outside
         // the region may be cut
         let outside = |roi: &[u8], x: usize, y: usize| {
             let (xs, xe) = rows.get(y).map_or((0, 0), |r| (r.0 as usize, r.1 as usize));
             x >= xs && x < xe && roi[(y / 2) * cw + x / 2] == 0
         };
-        for list in self.blobs.iter_mut() {
-            for b in list.iter_mut() {
-                // only blobs small enough to be a dot or a ball matter
-                if b.width() > check_side || b.height() > check_side {
-                    b.clipped = false;
-                    continue;
-                }
-                let x0 = (b.x_min as usize).saturating_sub(1);
-                let x1 = (b.x_max as usize + 1).min(width - 1);
-                let y0 = (b.y_min as usize).saturating_sub(1);
-                let y1 = (b.y_max as usize + 1).min(height - 1);
-                let ring = (x0..=x1)
-                    .flat_map(|x| [(x, y0), (x, y1)])
-                    .chain((y0..=y1).flat_map(|y| [(x0, y), (x1, y)]));
-                let mut cut = false;
-                for (x, y) in ring {
-                    if outside(&self.roi, x, y) {
-                        cut = true;
-                        break;
+        for b in out.iter_mut() {
+            // only blobs small enough to be a dot or a ball matter
+            if b.width() > check_side || b.height() > check_side {
+                continue;
+            }
+            let x0 = (b.x_min as usize).saturating_sub(1);
+            let x1 = (b.x_max as usize + 1).min(width - 1);
+            let y0 = (b.y_min as usize).saturating_sub(1);
+            let y1 = (b.y_max as usize + 1).min(height - 1);
+            let mut ring = (x0..=x1)
+                .flat_map(|x| [(x, y0), (x, y1)])
+                .chain((y0..=y1).flat_map(|y| [(x0, y), (x1, y)]));
+            b.clipped = ring.any(|(x, y)| outside(&self.roi, x, y));
+        }
+    }
+
+    /// Classify the cells of `rects` not yet in the region (marking them
+    /// in it), row by row: runs to [`Segmenter::runs`] (in row order, then
+    /// x order), the spans classified to [`Segmenter::spans`].
+    #[allow(clippy::too_many_arguments)]
+    fn classify_rects(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        rects: &[(usize, usize, usize, usize)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+    ) {
+        const NEW: u8 = 2;
+        let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
+        let first_new = self.spans.len();
+        // mark the new cells, and per cell row the x range they are in
+        self.new_cells.clear();
+        self.new_cells.resize(ch, (usize::MAX, 0));
+        let (mut cy_lo, mut cy_hi) = (usize::MAX, 0);
+        for &(x0, y0, x1, y1) in rects {
+            if x0 > x1 || y0 > y1 || x0 >= width || y0 >= height {
+                continue;
+            }
+            let (cx0, cx1) = (x0 / 2, x1.min(width - 1) / 2);
+            let (ry0, ry1) = (y0 / 2, (y1.min(height - 1) / 2).min(ch - 1));
+            for cy in ry0..=ry1 {
+                let row = &mut self.roi[cy * cw..(cy + 1) * cw];
+                let mut any = false;
+                for c in &mut row[cx0..=cx1] {
+                    if *c == 0 {
+                        *c = NEW;
+                        any = true;
                     }
                 }
-                b.clipped = cut;
+                if any {
+                    let r = &mut self.new_cells[cy];
+                    *r = (r.0.min(cx0), r.1.max(cx1));
+                    cy_lo = cy_lo.min(cy);
+                    cy_hi = cy_hi.max(cy);
+                }
             }
         }
+        // the new cells' pixels, row by row, clipped to the crop
+        let mut intervals = std::mem::take(&mut self.intervals);
+        for cy in cy_lo..=cy_hi.min(ch.saturating_sub(1)) {
+            let (lo, hi) = self.new_cells[cy];
+            if lo > hi {
+                continue;
+            }
+            intervals.clear();
+            let row = &mut self.roi[cy * cw..(cy + 1) * cw];
+            let mut cx = lo;
+            while cx <= hi {
+                if row[cx] != NEW {
+                    cx += 1;
+                    continue;
+                }
+                let start = cx;
+                while cx <= hi && row[cx] == NEW {
+                    row[cx] = 1;
+                    cx += 1;
+                }
+                intervals.push((start as u16, cx as u16));
+            }
+            for y in 2 * cy..(2 * cy + 2).min(height) {
+                let Some(&(xs, xe)) = rows.get(y) else {
+                    continue;
+                };
+                for &(a, b) in &intervals {
+                    let (pa, pb) = ((2 * a).max(xs), (2 * b).min(xe).min(width as u16));
+                    if pa < pb {
+                        self.spans.push((y as u16, pa, pb));
+                    }
+                }
+            }
+        }
+        self.intervals = intervals;
+        let spans = std::mem::take(&mut self.spans);
+        for &(y, a, b) in &spans[first_new..] {
+            self.classify_span(
+                rgb, width, height, y as usize, a as usize, b as usize, lut, smoothing,
+            );
+        }
+        self.spans = spans;
     }
 
     /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`
@@ -432,14 +550,13 @@ impl Segmenter {
     }
 
     fn all_components(&mut self, min_area: u32) {
+        split_runs(&self.runs, &mut self.crun);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             components(
-                &self.runs,
-                colour_bit(c),
+                &self.crun[bit_index(c)],
                 c,
                 min_area,
-                &mut self.crun,
                 &mut self.parent,
                 &mut self.acc,
                 &mut out,
@@ -449,33 +566,47 @@ impl Segmenter {
     }
 }
 
-/// Union-find over the `runs` (row order, then x order) whose mask has
-/// `bit` (8-connected); blobs of at least `min_area` pixels, labelled
-/// colour `c`, to `out`, largest first (equal areas in the order of their
-/// first pixel, row by row).
-#[allow(clippy::too_many_arguments)]
+/// Runs split by class bit: list `k` holds the runs whose mask has bit
+/// `k`, as `(y, x0, x1)`, horizontally adjacent ones joined (one pass over
+/// the runs, looking only at the bits each has).
+type Lists = [Vec<(u16, u16, u16)>; 8];
+
+/// Fill `lists` from `runs` (row order, then x order; see [`Lists`]).
+fn split_runs(runs: &[Run], lists: &mut Lists) {
+    for l in lists.iter_mut() {
+        l.clear();
+    }
+    for r in runs {
+        let mut m = r.mask;
+        while m != 0 {
+            let l = &mut lists[m.trailing_zeros() as usize];
+            m &= m - 1;
+            match l.last_mut() {
+                Some(last) if last.0 == r.y && last.2 == r.x0 => last.2 = r.x1,
+                _ => l.push((r.y, r.x0, r.x1)),
+            }
+        }
+    }
+}
+
+/// Index of a colour's bit in a class mask (its list in [`Lists`]).
+fn bit_index(c: ColourName) -> usize {
+    colour_bit(c).trailing_zeros() as usize
+}
+
+/// Union-find over the runs `crun` (`(y, x0, x1)`, row order, then x
+/// order, none touching another of its row; 8-connected); blobs of at
+/// least `min_area` pixels, labelled colour `c`, to `out`, largest first
+/// (equal areas in the order of their first pixel, row by row).
 fn components(
-    runs: &[Run],
-    bit: u8,
+    crun: &[(u16, u16, u16)],
     c: ColourName,
     min_area: u32,
-    crun: &mut Vec<(u16, u16, u16)>,
     parent: &mut Vec<u32>,
     acc: &mut Vec<Acc>,
     out: &mut Vec<Blob>,
 ) {
     out.clear();
-    // merge horizontally adjacent runs holding the bit: (y, x0, x1)
-    crun.clear();
-    for r in runs.iter().filter(|r| r.mask & bit != 0) {
-        if let Some(last) = crun.last_mut() {
-            if last.0 == r.y && last.2 == r.x0 {
-                last.2 = r.x1;
-                continue;
-            }
-        }
-        crun.push((r.y, r.x0, r.x1));
-    }
     let n = crun.len();
     parent.clear();
     parent.extend(0..n as u32);
@@ -575,7 +706,7 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 #[derive(Debug, Default)]
 pub(crate) struct MaskRegions {
     runs: Vec<Run>,
-    crun: Vec<(u16, u16, u16)>,
+    crun: Lists,
     parent: Vec<u32>,
     acc: Vec<Acc>,
 }
@@ -591,17 +722,16 @@ impl MaskRegions {
         for (i, row) in masks.chunks_exact(rw).enumerate() {
             run_length(row, x0, (y0 + i) as u16, &mut self.runs);
         }
+        split_runs(&self.runs, &mut self.crun);
     }
 
     /// The 8-connected blobs of the pixels whose mask has `bit`, labelled
     /// colour `c`, largest first (as [`Segmenter`]'s blobs).
     pub fn blobs(&mut self, bit: u8, c: ColourName, out: &mut Vec<Blob>) {
         components(
-            &self.runs,
-            bit,
+            &self.crun[bit.trailing_zeros() as usize & 7],
             c,
             1,
-            &mut self.crun,
             &mut self.parent,
             &mut self.acc,
             out,
