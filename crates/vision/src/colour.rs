@@ -16,27 +16,37 @@ use crate::calibration::{Calibration, ColourName, HsvRange};
 /// tests.
 #[inline]
 pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> [u16; 3] {
+    let v = r.max(g).max(b) as u32;
+    let d = v - r.min(g).min(b) as u32;
+    let s = (255 * d + v / 2).checked_div(v).unwrap_or(0);
+    let (n, den) = hue_fraction(r, g, b);
+    let h = n.checked_div(den).map_or(0, |q| q % 180);
+    [h as u16, s as u16, v as u16]
+}
+
+/// The hue before rounding down, as a fraction `n / den` of OpenCV units
+/// plus one half: [`rgb_to_hsv`]'s hue is `floor(n / den) % 180` (0 when
+/// `den` is 0, a grey). Lets a hue be compared with a bound `k` without a
+/// division: `floor(n / den) >= k` is `n >= k * den`.
+#[inline]
+pub(crate) fn hue_fraction(r: u8, g: u8, b: u8) -> (u32, u32) {
     let (r, g, b) = (r as i32, g as i32, b as i32);
     let v = r.max(g).max(b);
-    let min = r.min(g).min(b);
-    let d = v - min;
-    let s = if v == 0 { 0 } else { (255 * d + v / 2) / v };
-    let h = if d == 0 {
-        0
+    let d = v - r.min(g).min(b);
+    if d == 0 {
+        return (0, 0);
+    }
+    // hue = p / d in OpenCV units, p >= 0
+    let p = if v == r {
+        let n = 30 * (g - b);
+        if n < 0 { n + 180 * d } else { n }
+    } else if v == g {
+        60 * d + 30 * (b - r)
     } else {
-        // h = p / d in OpenCV units, p >= 0
-        let p = if v == r {
-            let n = 30 * (g - b);
-            if n < 0 { n + 180 * d } else { n }
-        } else if v == g {
-            60 * d + 30 * (b - r)
-        } else {
-            120 * d + 30 * (r - g)
-        };
-        // round half up, then 180 wraps to 0
-        ((2 * p + d) / (2 * d)) % 180
+        120 * d + 30 * (r - g)
     };
-    [h as u16, s as u16, v as u16]
+    // round half up: floor((p + d / 2) / d)
+    ((2 * p + d) as u32, (2 * d) as u32)
 }
 
 /// Bit of a colour in a class mask.

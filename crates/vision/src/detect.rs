@@ -323,7 +323,7 @@ impl Detector {
     }
 
     /// Blobs of the last frame's coarse pass (coarse-to-fine only), in
-    /// full-resolution coordinates, by colour.
+    /// full-resolution coordinates, by colour, in row order.
     pub fn coarse_blobs(&self) -> &[Vec<Blob>; 5] {
         &self.seg.coarse_blobs
     }
@@ -380,8 +380,8 @@ impl Detector {
             let (rows, data) = (&fg.rows, frame.data());
             self.seg
                 .fine(data, w, h, rows, &self.rects, lut, p.smoothing);
-            // then the reach of the ball's rules around the red blobs
-            // that can be the ball
+            // then red blobs the region cut, grown to the most a blob of
+            // ball size could need (one still cut is larger)
             let mut red = std::mem::take(&mut self.red);
             self.seg.region_colour_blobs(
                 ColourName::Red,
@@ -392,6 +392,35 @@ impl Detector {
                 check_side,
                 &mut red,
             );
+            let first = self.rects.len();
+            let cs = check_side as usize;
+            for b in red.iter().filter(|b| b.clipped) {
+                let (gx, gy) = (
+                    cs.saturating_sub(b.width() as usize),
+                    cs.saturating_sub(b.height() as usize),
+                );
+                self.rects.push((
+                    (b.x_min as usize).saturating_sub(gx),
+                    (b.y_min as usize).saturating_sub(gy),
+                    b.x_max as usize + gx,
+                    b.y_max as usize + gy,
+                ));
+            }
+            if self.rects.len() > first {
+                self.seg
+                    .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
+                self.seg.region_colour_blobs(
+                    ColourName::Red,
+                    w,
+                    h,
+                    rows,
+                    min_area,
+                    check_side,
+                    &mut red,
+                );
+            }
+            // then the reach of the ball's rules around the red blobs
+            // that can be the ball
             let first = self.rects.len();
             ball_windows(&red, fg, p, s, &mut self.rects);
             self.red = red;
@@ -576,9 +605,7 @@ const BALL_MARGIN_PX: f64 = 4.0;
 
 /// Full-resolution windows, the reach of the ball's group-of-dots rule
 /// plus a dot, around every red blob of the fine pass that can be the ball
-/// by its own rules (size, shape, fill, on the pitch) or that the region
-/// cut (its whole may be a ball; a blob of dot size lies within the window
-/// around any of its points).
+/// by its own rules (size, shape, fill, whole, on the pitch).
 fn ball_windows(
     red: &[Blob],
     fg: &FrameGeometry,
@@ -588,16 +615,7 @@ fn ball_windows(
 ) {
     let reach = 2.8 * p.dot_distance_px * s + 8.0 * s;
     for b in red {
-        let whole = Blob {
-            clipped: false,
-            ..*b
-        };
-        let could_be = if b.clipped {
-            true
-        } else {
-            ball::ball_shaped(&whole, p, s) && fg.on_pitch(centroid(b))
-        };
-        if could_be {
+        if ball::ball_shaped(b, p, s) && fg.on_pitch(centroid(b)) {
             out.push((
                 (b.cx - reach).max(0.0) as usize,
                 (b.cy - reach).max(0.0) as usize,

@@ -2,7 +2,7 @@
 //! around it is a robot; role, heading and a confidence from the dots.
 
 use crate::calibration::{ColourName, HsvRange};
-use crate::colour::rgb_to_hsv;
+use crate::colour::hue_fraction;
 use crate::detect::{Scene, angle_diff_deg, centroid, dist, screen_angle_deg, wrap_deg};
 use crate::frame::RgbFrame;
 use crate::segment::{Blob, MaskRegions};
@@ -445,22 +445,20 @@ const RESEG_LEVELS: usize = 4;
 fn window_rgb(frame: &RgbFrame<'_>, win: (usize, usize, usize, usize), out: &mut Vec<[u8; 3]>) {
     out.clear();
     out.reserve((win.2 + 1 - win.0) * (win.3 + 1 - win.1));
-    for_smoothed(frame, win, |_, _, rgb| out.push(rgb));
+    smoothed_rows(frame, win, |_, row| {
+        out.extend(row.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+    });
 }
 
 /// Per pixel of `rgb`, bit `k` set when the pixel's HSV is in `levels[k]`.
 /// The levels differ only in their S and V minimums, which do not fall
-/// from one level to the next. A pixel's S is `floor((255 d + v / 2) / v)`
-/// (see [`rgb_to_hsv`]), so `S >= k` is `255 d + v / 2 >= k v`: the S and V
-/// bounds are checked without a division, and the hue is computed only for
-/// pixels in the first level's S and V bounds.
+/// from one level to the next. No division: a pixel's S is
+/// `floor((255 d + v / 2) / v)` (see `rgb_to_hsv`), so `S >= k` is
+/// `255 d + v / 2 >= k v`, and its hue is compared the same way
+/// ([`HueBounds`]).
 fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec<u8>) {
-    let first = levels[0];
-    let hue = HsvRange {
-        min: [first.min[0], 0, 0],
-        max: [first.max[0], 255, 255],
-    };
-    let (s_max, v_max) = (first.max[1] as u32, first.max[2] as u32);
+    let hue = HueBounds::new(&levels[0]);
+    let (s_max, v_max) = (levels[0].max[1] as u32, levels[0].max[2] as u32);
     let s_mins = levels.map(|l| l.min[1] as u32);
     let v_mins = levels.map(|l| l.min[2] as u32);
     out.clear();
@@ -475,14 +473,47 @@ fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec
         if n < s_mins[0] * v || n >= (s_max + 1) * v {
             return 0;
         }
-        let [h, _, _] = rgb_to_hsv(r, g, b);
-        if !hue.contains(h, 0, 0) {
+        if !hue.contains(r, g, b) {
             return 0;
         }
         (0..RESEG_LEVELS).fold(0u8, |m, k| {
             m | (((n >= s_mins[k] * v) & (v >= v_mins[k])) as u8) << k
         })
     }));
+}
+
+/// A range's hue test ([`HsvRange::contains`]) on [`hue_fraction`]s.
+struct HueBounds {
+    /// The range goes through hue 0: `h >= lo || h <= hi`, else both.
+    wrap: bool,
+    lo: u32,
+    hi: u32,
+}
+
+impl HueBounds {
+    fn new(r: &HsvRange) -> Self {
+        let (min, max) = (r.min[0] as u32, r.max[0] as u32);
+        let wrap = max >= 180 || min > max;
+        let hi = if max >= 180 { max - 180 } else { max };
+        HueBounds { wrap, lo: min, hi }
+    }
+
+    fn contains(&self, r: u8, g: u8, b: u8) -> bool {
+        let (n, den) = hue_fraction(r, g, b);
+        // hue 0: a grey, or 180 wrapped
+        let zero = den == 0 || n >= 180 * den;
+        let ge_lo = if zero {
+            self.lo == 0
+        } else {
+            n >= self.lo * den
+        };
+        let le_hi = zero || n < (self.hi + 1) * den;
+        if self.wrap {
+            ge_lo || le_hi
+        } else {
+            ge_lo && le_hi
+        }
+    }
 }
 
 /// A dot's centre refined from the frame's pixels around its blob: a
@@ -519,14 +550,17 @@ fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
     let reach = (r + 1.0).powi(2);
     // the weighted pixels: (x, y, weight)
     let mut px: Vec<(f32, f32, f32)> = Vec::with_capacity(256);
-    for_smoothed(frame, win, |x, y, [rr, gg, bb]| {
-        let (xf, yf) = (x as f64, y as f64);
-        if (xf - c0[0]).powi(2) + (yf - c0[1]).powi(2) > reach {
-            return;
-        }
-        let k = wt.of([rr, gg, bb]);
-        if k > 0.0 {
-            px.push((xf as f32, yf as f32, k));
+    smoothed_rows(frame, win, |y, row| {
+        let yf = y as f64;
+        for (i, p) in row.chunks_exact(3).enumerate() {
+            let xf = (win.0 + i) as f64;
+            if (xf - c0[0]).powi(2) + (yf - c0[1]).powi(2) > reach {
+                continue;
+            }
+            let k = wt.of([p[0], p[1], p[2]]);
+            if k > 0.0 {
+                px.push((xf as f32, yf as f32, k));
+            }
         }
     });
     let mut c = c0;
@@ -643,13 +677,14 @@ impl DotWeight {
     }
 }
 
-/// Calls `f(x, y, rgb)` for each pixel of a small inclusive rectangle with
-/// its 3 x 3 binomial-smoothed colour (computed separably; the values a
-/// full-resolution pass classifies).
-fn for_smoothed(
+/// Calls `f(y, row)` for each row `y` of a small inclusive rectangle with
+/// its pixels' 3 x 3 binomial-smoothed colours (3 bytes a pixel, from the
+/// rectangle's left edge; computed separably; the values a full-resolution
+/// pass classifies).
+fn smoothed_rows(
     frame: &RgbFrame<'_>,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
-    mut f: impl FnMut(usize, usize, [u8; 3]),
+    mut f: impl FnMut(usize, &[u8]),
 ) {
     let (w, h) = (frame.width(), frame.height());
     let data = frame.data();
@@ -692,15 +727,14 @@ fn for_smoothed(
         for (((o, &u), &m), &d) in rgb_row.iter_mut().zip(up).zip(mid).zip(down) {
             *o = ((u as u32 + 2 * m as u32 + d as u32 + 8) >> 4) as u8;
         }
-        for (x, p) in rgb_row.chunks_exact(3).enumerate() {
-            f(x0 + x, y, [p[0], p[1], p[2]]);
-        }
+        f(y, &rgb_row);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::colour::rgb_to_hsv;
 
     /// Pseudo-random bytes (a fixed xorshift sequence).
     fn bytes(n: usize, seed: u64) -> Vec<u8> {
@@ -735,16 +769,56 @@ mod tests {
             (0, 0, 22, 16),
         ] {
             let mut seen = 0;
-            for_smoothed(&frame, win, |x, y, rgb| {
-                seen += 1;
-                for (ch, &v) in rgb.iter().enumerate() {
-                    let (x, y) = (x as i64, y as i64);
-                    let row = |y| px(x - 1, y, ch) + 2 * px(x, y, ch) + px(x + 1, y, ch);
-                    let want = (row(y - 1) + 2 * row(y) + row(y + 1) + 8) >> 4;
-                    assert_eq!(v as u32, want, "{win:?} at {x},{y} channel {ch}");
+            smoothed_rows(&frame, win, |y, row| {
+                for (i, rgb) in row.chunks_exact(3).enumerate() {
+                    seen += 1;
+                    let x = win.0 + i;
+                    for (ch, &v) in rgb.iter().enumerate() {
+                        let (x, y) = (x as i64, y as i64);
+                        let sum = |y| px(x - 1, y, ch) + 2 * px(x, y, ch) + px(x + 1, y, ch);
+                        let want = (sum(y - 1) + 2 * sum(y) + sum(y + 1) + 8) >> 4;
+                        assert_eq!(v as u32, want, "{win:?} at {x},{y} channel {ch}");
+                    }
                 }
             });
             assert_eq!(seen, (win.2 + 1 - win.0) * (win.3 + 1 - win.1));
+        }
+    }
+
+    #[test]
+    fn hue_bounds_equal_the_range_test_for_every_colour() {
+        let ranges = [
+            (140, 175),
+            (170, 8),
+            (0, 30),
+            (160, 195),
+            (0, 179),
+            (179, 0),
+            (90, 90),
+        ];
+        let tests: Vec<(HsvRange, HueBounds)> = ranges
+            .iter()
+            .map(|&(lo, hi)| {
+                let r = HsvRange {
+                    min: [lo, 0, 0],
+                    max: [hi, 255, 255],
+                };
+                (r, HueBounds::new(&r))
+            })
+            .collect();
+        for r in 0..=255u8 {
+            for g in 0..=255u8 {
+                for b in 0..=255u8 {
+                    let [h, s, v] = rgb_to_hsv(r, g, b);
+                    for (range, bounds) in &tests {
+                        assert_eq!(
+                            bounds.contains(r, g, b),
+                            range.contains(h, s, v),
+                            "{range:?} at {r} {g} {b} (hue {h})"
+                        );
+                    }
+                }
+            }
         }
     }
 
@@ -763,6 +837,18 @@ mod tests {
             HsvRange {
                 min: [40, 90, 30],
                 max: [80, 200, 220],
+            },
+            HsvRange {
+                min: [0, 20, 10],
+                max: [30, 255, 255],
+            },
+            HsvRange {
+                min: [160, 30, 40],
+                max: [195, 255, 255],
+            },
+            HsvRange {
+                min: [0, 0, 0],
+                max: [179, 255, 255],
             },
         ];
         let rgb: Vec<[u8; 3]> = bytes(60_000 * 3, 11)

@@ -86,7 +86,8 @@ pub struct Segmenter {
     /// call, by colour.
     pub blobs: [Vec<Blob>; 5],
     /// Blobs of the last [`Segmenter::coarse`] call, by colour, in
-    /// full-resolution pixel coordinates (area in full-resolution pixels).
+    /// full-resolution pixel coordinates (area in full-resolution pixels),
+    /// in the order of their first cell (not sorted by size).
     pub coarse_blobs: [Vec<Blob>; 5],
 }
 
@@ -366,6 +367,7 @@ impl Segmenter {
             &mut self.acc,
             out,
         );
+        largest_first(out);
         let cw = width.div_ceil(2);
         if self.roi.len() != cw * height.div_ceil(2) {
             return;
@@ -421,14 +423,14 @@ impl Segmenter {
             let (ry0, ry1) = (y0 / 2, (y1.min(height - 1) / 2).min(ch - 1));
             for cy in ry0..=ry1 {
                 let row = &mut self.roi[cy * cw..(cy + 1) * cw];
-                let mut any = false;
+                // branch-free (vectorised): cells not yet in become NEW
+                let mut fresh = 0u8;
                 for c in &mut row[cx0..=cx1] {
-                    if *c == 0 {
-                        *c = NEW;
-                        any = true;
-                    }
+                    let z = (*c == 0) as u8;
+                    fresh |= z;
+                    *c |= z * NEW;
                 }
-                if any {
+                if fresh != 0 {
                     let r = &mut self.new_cells[cy];
                     *r = (r.0.min(cx0), r.1.max(cx1));
                     cy_lo = cy_lo.min(cy);
@@ -561,6 +563,7 @@ impl Segmenter {
                 &mut self.acc,
                 &mut out,
             );
+            largest_first(&mut out);
             self.blobs[i] = out;
         }
     }
@@ -596,8 +599,8 @@ fn bit_index(c: ColourName) -> usize {
 
 /// Union-find over the runs `crun` (`(y, x0, x1)`, row order, then x
 /// order, none touching another of its row; 8-connected); blobs of at
-/// least `min_area` pixels, labelled colour `c`, to `out`, largest first
-/// (equal areas in the order of their first pixel, row by row).
+/// least `min_area` pixels, labelled colour `c`, to `out` in the order of
+/// their first pixel, row by row (see [`largest_first`]).
 fn components(
     crun: &[(u16, u16, u16)],
     c: ColourName,
@@ -620,18 +623,23 @@ fn components(
             c1 += 1;
         }
         if p1 > p0 && crun[p0].0 + 1 == y {
-            let mut j = p0;
-            for i in c0..c1 {
+            // one merge-like walk over both rows: each step looks at one
+            // pair and moves past the run that ends first (no inner loops,
+            // whose exits are hard to predict on noisy rows). 8-connected:
+            // [x0, x1) touches [px0, px1) when x0 <= px1 and px0 <= x1.
+            let (mut i, mut j) = (c0, p0);
+            while i < c1 && j < p1 {
                 let (_, x0, x1) = crun[i];
-                // 8-connected: touch if [x0-1, x1] overlaps [px0, px1)
-                while j < p1 && crun[j].2 < x0 {
-                    j += 1;
+                let (_, px0, px1) = crun[j];
+                if x0 <= px1 && px0 <= x1 {
+                    union(parent, i as u32, j as u32);
                 }
-                let mut k = j;
-                while k < p1 && crun[k].1 <= x1 {
-                    union(parent, i as u32, k as u32);
-                    k += 1;
-                }
+                // runs of a row neither overlap nor touch: the current one
+                // can still touch the next previous run only if it ends
+                // beyond this one
+                let next_i = x1 < px1;
+                i += next_i as usize;
+                j += (!next_i) as usize;
             }
         }
         p0 = c0;
@@ -679,7 +687,11 @@ fn components(
             });
         }
     }
-    out.sort_by_key(|b| std::cmp::Reverse(b.area));
+}
+
+/// Largest first; equal areas stay in the order of their first pixel.
+fn largest_first(blobs: &mut [Blob]) {
+    blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -736,36 +748,54 @@ impl MaskRegions {
             &mut self.acc,
             out,
         );
+        largest_first(out);
     }
 }
 
 /// Append the non-zero runs of one classified row (`cls[0]` is pixel `x0`).
+/// Run boundaries are found eight classes at a time (a word compared with
+/// itself shifted by one class), so a row costs per word and per boundary,
+/// not per pixel, with few hard-to-predict branches on noisy rows.
 fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
     let n = cls.len();
-    let mut x = 0;
-    while x < n {
-        // skip background eight pixels at a time
-        while x + 8 <= n && u64::from_ne_bytes(cls[x..x + 8].try_into().unwrap()) == 0 {
-            x += 8;
-        }
-        while x < n && cls[x] == 0 {
-            x += 1;
-        }
-        if x >= n {
-            break;
-        }
-        let m = cls[x];
-        let start = x;
-        while x < n && cls[x] == m {
-            x += 1;
-        }
-        runs.push(Run {
-            y,
-            x0: (x0 + start) as u16,
-            x1: (x0 + x) as u16,
-            mask: m,
-        });
+    if n == 0 {
+        return;
     }
+    let (mut start, mut cur) = (0usize, cls[0]);
+    let emit = |runs: &mut Vec<Run>, start: usize, end: usize, mask: u8| {
+        if mask != 0 {
+            runs.push(Run {
+                y,
+                x0: (x0 + start) as u16,
+                x1: (x0 + end) as u16,
+                mask,
+            });
+        }
+    };
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    let mut p = 1;
+    while p + 8 <= n {
+        let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
+        let d = word(p) ^ word(p - 1);
+        // bit 7 of each byte of `d` that is not zero: a boundary there
+        let mut m = (((d & LOW7) + LOW7) | d) & !LOW7;
+        while m != 0 {
+            let q = p + m.trailing_zeros() as usize / 8;
+            m &= m - 1;
+            emit(runs, start, q, cur);
+            start = q;
+            cur = cls[q];
+        }
+        p += 8;
+    }
+    for q in p..n {
+        if cls[q] != cls[q - 1] {
+            emit(runs, start, q, cur);
+            start = q;
+            cur = cls[q];
+        }
+    }
+    emit(runs, start, n, cur);
 }
 
 #[cfg(test)]
@@ -871,5 +901,90 @@ mod tests {
         assert!(seg(&rgb, w, h, Smoothing::None).blobs[1].len() >= 4);
         let sg = seg(&rgb, w, h, Smoothing::Vertical);
         assert_eq!(sg.blobs[1].len(), 1, "{:?}", sg.blobs[1]);
+    }
+
+    /// Blobs of one bit by flood fill over the pixels (8-connected): area,
+    /// box and pixel sums, sorted as `components` sorts.
+    fn flood_blobs(masks: &[u8], w: usize, bit: u8) -> Vec<(u32, u64, u64, [u16; 4])> {
+        let h = masks.len() / w;
+        let mut seen = vec![false; masks.len()];
+        let mut out = Vec::new();
+        for start in 0..masks.len() {
+            if seen[start] || masks[start] & bit == 0 {
+                continue;
+            }
+            seen[start] = true;
+            let mut stack = vec![start];
+            let (mut area, mut sx, mut sy) = (0u32, 0u64, 0u64);
+            let mut bx = [u16::MAX, u16::MAX, 0, 0];
+            while let Some(i) = stack.pop() {
+                let (x, y) = (i % w, i / w);
+                area += 1;
+                sx += x as u64;
+                sy += y as u64;
+                bx = [
+                    bx[0].min(x as u16),
+                    bx[1].min(y as u16),
+                    bx[2].max(x as u16),
+                    bx[3].max(y as u16),
+                ];
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                            continue;
+                        }
+                        let j = ny as usize * w + nx as usize;
+                        if !seen[j] && masks[j] & bit != 0 {
+                            seen[j] = true;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
+            out.push((area, sx, sy, bx));
+        }
+        out.sort_by_key(|b| std::cmp::Reverse(b.0));
+        out
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn runs_and_union_find_equal_a_flood_fill(
+            w in 1usize..40,
+            h in 1usize..30,
+            density in 0.05f64..0.95,
+            seed in 0u64..u64::MAX,
+        ) {
+            let mut x = seed | 1;
+            let mut next = || {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x
+            };
+            // masks of two bits, each set with the given density
+            let masks: Vec<u8> = (0..w * h)
+                .map(|_| {
+                    let a = ((next() % 1000) as f64) < density * 1000.0;
+                    let b = ((next() % 1000) as f64) < density * 1000.0;
+                    a as u8 | ((b as u8) << 1)
+                })
+                .collect();
+            let mut regions = MaskRegions::default();
+            regions.encode(&masks, w, 0, 0);
+            for bit in [1u8, 2] {
+                let mut got = Vec::new();
+                regions.blobs(bit, ColourName::Red, &mut got);
+                let want = flood_blobs(&masks, w, bit);
+                proptest::prop_assert_eq!(got.len(), want.len());
+                for (g, (area, sx, sy, bx)) in got.iter().zip(&want) {
+                    proptest::prop_assert_eq!(g.area, *area);
+                    proptest::prop_assert!((g.cx - *sx as f64 / *area as f64).abs() < 1e-9);
+                    proptest::prop_assert!((g.cy - *sy as f64 / *area as f64).abs() < 1e-9);
+                    proptest::prop_assert_eq!([g.x_min, g.y_min, g.x_max, g.y_max], *bx);
+                }
+            }
+        }
     }
 }
