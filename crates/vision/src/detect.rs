@@ -472,7 +472,7 @@ impl CoarseMinimums {
     fn new(p: &DetectorParams, s2: f64) -> Self {
         CoarseMinimums {
             team: 0.5 * p.centre_area.0 * s2,
-            marker: (2.4 * p.marker_area.0 * s2).max(12.0 * s2),
+            marker: (3.2 * p.marker_area.0 * s2).max(16.0 * s2),
             red: 0.5 * p.ball_area.0 * s2,
         }
     }
@@ -505,11 +505,18 @@ fn windows(
         ));
     };
     let min = CoarseMinimums::new(p, s2);
-    let markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
+    // markers by x, so that those near a blob are a slice
+    let mut markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
         .iter()
         .chain(&coarse[ColourName::Green as usize])
         .filter(|m| (m.area as f64) >= min.marker)
         .collect();
+    markers.sort_unstable_by(|a, b| a.cx.total_cmp(&b.cx));
+    let within_x = |x0: f64, x1: f64| {
+        let a = markers.partition_point(|m| m.cx < x0);
+        let b = markers.partition_point(|m| m.cx <= x1);
+        &markers[a..b.max(a)]
+    };
     // whole dots (up to about 8 px from their centroid at 640 x 480)
     // around every centroid the plate rules look at (half + 2)
     let dot_r = 8.0 * s;
@@ -526,7 +533,7 @@ fn windows(
                 // a plate needs two marker dots at least (or one blob of
                 // two merged ones) within 1.9 spacings of its centre
                 let (mut n, mut area) = (0, 0.0);
-                for m in &markers {
+                for m in within_x(b.cx - half - 2.0, b.cx + half + 2.0) {
                     let (dx, dy) = (m.cx - b.cx, m.cy - b.cy);
                     if dx.abs() <= half + 2.0
                         && dy.abs() <= half + 2.0
@@ -546,18 +553,18 @@ fn windows(
                 // the centre dot is within 1.9 spacings of each of its
                 // markers, and the window also within reach of the box
                 let reach = 1.9 * dd + 3.0;
-                for m in markers.iter().filter(|m| {
-                    m.cx >= b.x_min as f64 - reach
-                        && m.cx <= b.x_max as f64 + reach
-                        && m.cy >= b.y_min as f64 - reach
-                        && m.cy <= b.y_max as f64 + reach
-                }) {
+                for m in within_x(b.x_min as f64 - reach, b.x_max as f64 + reach)
+                    .iter()
+                    .filter(|m| m.cy >= b.y_min as f64 - reach && m.cy <= b.y_max as f64 + reach)
+                {
                     let paired = m.area as f64 >= merged_pair
-                        || markers.iter().any(|o| {
-                            !std::ptr::eq(*o, *m)
-                                && (o.cx - m.cx).powi(2) + (o.cy - m.cy).powi(2)
-                                    <= (2.0 * reach).powi(2)
-                        });
+                        || within_x(m.cx - 2.0 * reach, m.cx + 2.0 * reach)
+                            .iter()
+                            .any(|o| {
+                                !std::ptr::eq(*o, *m)
+                                    && (o.cx - m.cx).powi(2) + (o.cy - m.cy).powi(2)
+                                        <= (2.0 * reach).powi(2)
+                            });
                     if !paired {
                         continue;
                     }

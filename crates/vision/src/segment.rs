@@ -186,55 +186,64 @@ impl Segmenter {
         if width < 2 || height < 2 || rgb.len() != width * height * 3 {
             return;
         }
-        let (cw, ch) = (width / 2, height / 2);
+        let (cw, ch) = (width / CELL_W, height / CELL_H);
         let stride = width * 3;
         self.row_cls.resize(cw + 8, 0);
         self.row_rgb.resize(stride, 0);
-        for cy in 0..ch.min(rows.len() / 2) {
-            let (r0, r1) = (rows[2 * cy], rows[2 * cy + 1]);
-            let (xs, xe) = match (r0.0 < r0.1, r1.0 < r1.1) {
-                (false, false) => continue,
-                (true, false) => (r0.0, r0.1),
-                (false, true) => (r1.0, r1.1),
-                (true, true) => (r0.0.min(r1.0), r0.1.max(r1.1)),
-            };
-            let (cxs, cxe) = (xs as usize / 2, (xe as usize).div_ceil(2).min(cw));
+        for cy in 0..ch.min(rows.len() / CELL_H) {
+            // the crop of the cell's rows
+            let (xs, xe) = rows[CELL_H * cy..CELL_H * (cy + 1)]
+                .iter()
+                .filter(|r| r.0 < r.1)
+                .fold((u16::MAX, 0), |(a, b), r| (a.min(r.0), b.max(r.1)));
+            if xs >= xe {
+                continue;
+            }
+            let (cxs, cxe) = (xs as usize / CELL_W, (xe as usize).div_ceil(CELL_W).min(cw));
             if cxs >= cxe {
                 continue;
             }
-            let (a, b) = (cxs * 6, cxe * 6);
-            let up = &rgb[2 * cy * stride..][a..b];
-            let down = &rgb[(2 * cy + 1) * stride..][a..b];
-            // the two rows averaged (vectorised), then every other pixel
+            let (a, b) = (cxs * 3 * CELL_W, cxe * 3 * CELL_W);
+            let up = &rgb[CELL_H * cy * stride..][a..b];
+            let down = &rgb[(CELL_H * cy + 1) * stride..][a..b];
+            // the cell's top two rows averaged (vectorised), then its
+            // left pixel
             let avg = &mut self.row_rgb[a..b];
             for ((o, &u), &d) in avg.iter_mut().zip(up).zip(down) {
                 *o = ((u as u16 + d as u16 + 1) >> 1) as u8;
             }
             let cls = &mut self.row_cls[cxs..cxe];
-            for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(6)) {
+            for (c, q) in cls
+                .iter_mut()
+                .zip(self.row_rgb[a..b].chunks_exact(3 * CELL_W))
+            {
                 *c = lut.classify_coarse(q[0], q[1], q[2]);
             }
             run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
         }
         split_runs(&self.coarse_runs, &mut self.crun);
+        let cell = (CELL_W * CELL_H) as u32;
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
             components(
                 &self.crun[bit_index(c)],
                 c,
-                min_area.div_ceil(4),
+                min_area.div_ceil(cell),
                 &mut self.parent,
                 &mut self.acc,
                 &mut out,
             );
+            let (fw, fh) = (CELL_W as f64, CELL_H as f64);
+            let (w16, h16) = (CELL_W as u16, CELL_H as u16);
             for b in out.iter_mut() {
-                b.area *= 4;
-                b.cx *= 2.0;
-                b.cy = 2.0 * b.cy + 0.5;
-                b.x_min *= 2;
-                b.y_min *= 2;
-                b.x_max = (2 * b.x_max + 1).min(width as u16 - 1);
-                b.y_max = (2 * b.y_max + 1).min(height as u16 - 1);
+                b.area *= cell;
+                // the sample of a cell is at (CELL_W X, CELL_H Y + 0.5)
+                b.cx *= fw;
+                b.cy = fh * b.cy + 0.5;
+                b.x_min *= w16;
+                b.y_min *= h16;
+                b.x_max = (w16 * b.x_max + w16 - 1).min(width as u16 - 1);
+                b.y_max = (h16 * b.y_max + h16 - 1).min(height as u16 - 1);
             }
             self.coarse_blobs[i] = out;
         }
@@ -449,6 +458,15 @@ impl Segmenter {
             let row = &mut self.roi[cy * cw..(cy + 1) * cw];
             let mut cx = lo;
             while cx <= hi {
+                // no new cell among the next eight: skip them
+                if cx + 8 <= hi + 1
+                    && u64::from_ne_bytes(row[cx..cx + 8].try_into().expect("8 cells"))
+                        & (u64::from_ne_bytes([NEW; 8]))
+                        == 0
+                {
+                    cx += 8;
+                    continue;
+                }
                 if row[cx] != NEW {
                     cx += 1;
                     continue;
@@ -751,6 +769,11 @@ impl MaskRegions {
         largest_first(out);
     }
 }
+
+/// Coarse cells of coarse-to-fine segmentation, pixels: each is sampled at
+/// its left column, its top two rows averaged.
+const CELL_W: usize = 2;
+const CELL_H: usize = 4;
 
 /// Append the non-zero runs of one classified row (`cls[0]` is pixel `x0`).
 /// Run boundaries are found eight classes at a time (a word compared with
