@@ -51,22 +51,20 @@ use serde::{Deserialize, Serialize};
 use crate::camera::{CameraModel, Homography};
 
 /// Error loading, validating or saving a calibration file.
+///
+/// The messages of `Read` and `Write` include the OS error's text, so
+/// `source()` does not also return it (an error chain printer would print
+/// it twice).
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
-    #[error("cannot read {path}: {source}")]
-    Read {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot read {path}: {error}")]
+    Read { path: String, error: std::io::Error },
     #[error("{path}: not a valid calibration file: {message}")]
     Parse { path: String, message: String },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
-    #[error("cannot write {path}: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot write {path}: {error}")]
+    Write { path: String, error: std::io::Error },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -269,9 +267,9 @@ impl Calibration {
     }
 
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Read {
+        let text = std::fs::read_to_string(path).map_err(|error| CalibrationError::Read {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
@@ -488,5 +486,34 @@ mod tests {
         let p = g.pitch_to_px([1500.0, 1100.0]);
         let back = g.px_to_pitch(p);
         assert!((back[0] - 1500.0).abs() < 1e-6 && (back[1] - 1100.0).abs() < 1e-6);
+    }
+
+    /// The OS error appears once in a printed error chain: in the message,
+    /// not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn io_errors_say_the_os_error_once() {
+        use std::error::Error as _;
+        let dir =
+            std::env::temp_dir().join(format!("touchline-no-such-dir-{}", std::process::id()));
+        let path = dir.join("cal.toml");
+        let e = Calibration::load(&path).unwrap_err();
+        let os = std::fs::read_to_string(&path).unwrap_err().to_string();
+        assert!(matches!(e, CalibrationError::Read { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!("cannot read {}: {os}", path.display())
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+
+        let os = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        let os_text = os.to_string();
+        let e = CalibrationError::Write {
+            path: "cal.toml".into(),
+            error: os,
+        };
+        assert_eq!(e.to_string(), format!("cannot write cal.toml: {os_text}"));
+        assert_eq!(e.to_string().matches(&os_text).count(), 1, "{e}");
+        assert!(e.source().is_none());
     }
 }

@@ -39,18 +39,14 @@ pub enum LensfitError {
     },
     #[error(transparent)]
     Fit(#[from] FitError),
-    #[error("cannot read {path}: {source}")]
-    ReadFile {
-        path: String,
-        source: std::io::Error,
-    },
+    /// The OS error's text is in the message, so it is not also the
+    /// `source()` (a chain printer would repeat it); likewise `WriteFile`.
+    #[error("cannot read {path}: {error}")]
+    ReadFile { path: String, error: std::io::Error },
     #[error("{path}: {message}")]
     BadFile { path: String, message: String },
-    #[error("cannot write {path}: {source}")]
-    WriteFile {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot write {path}: {error}")]
+    WriteFile { path: String, error: std::io::Error },
 }
 
 /// Target coordinates of the pattern's inner corners, in the order of
@@ -211,7 +207,7 @@ pub fn read_calibration_table(path: &Path) -> Result<toml::Table, LensfitError> 
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(toml::Table::new()),
-        Err(source) => return Err(LensfitError::ReadFile { path: name, source }),
+        Err(error) => return Err(LensfitError::ReadFile { path: name, error }),
     };
     let table: toml::Table = text
         .parse()
@@ -280,8 +276,46 @@ pub fn with_camera(
 pub fn write_camera_section(path: &Path, cam: &CameraConfig) -> Result<(), LensfitError> {
     let table = read_calibration_table(path)?;
     let text = with_camera(table, cam, &path.display().to_string())?;
-    write_atomic(path, text.as_bytes(), false).map_err(|source| LensfitError::WriteFile {
+    write_atomic(path, text.as_bytes(), false).map_err(|error| LensfitError::WriteFile {
         path: path.display().to_string(),
-        source,
+        error,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// The OS error appears once in a printed error chain: in the message,
+    /// not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn file_errors_say_the_os_error_once() {
+        // A directory cannot be read as a file (and is not "not found", which
+        // reads as an empty table).
+        let dir = std::env::temp_dir();
+        let os = std::fs::read_to_string(&dir).unwrap_err().to_string();
+        let e = read_calibration_table(&dir).unwrap_err();
+        assert!(matches!(e, LensfitError::ReadFile { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!("cannot read {}: {os}", dir.display())
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+
+        // Writing into a directory that does not exist.
+        let path = dir
+            .join(format!("touchline-no-such-dir-{}", std::process::id()))
+            .join("cal.toml");
+        let e = write_camera_section(&path, &CameraConfig::default()).unwrap_err();
+        assert!(matches!(e, LensfitError::WriteFile { .. }), "{e:?}");
+        let os = std::fs::File::create(&path).unwrap_err().to_string();
+        assert_eq!(
+            e.to_string(),
+            format!("cannot write {}: {os}", path.display())
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+    }
 }
