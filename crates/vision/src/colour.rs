@@ -33,19 +33,20 @@ pub(crate) fn hue_fraction(r: u8, g: u8, b: u8) -> (u32, u32) {
     let (r, g, b) = (r as i32, g as i32, b as i32);
     let v = r.max(g).max(b);
     let d = v - r.min(g).min(b);
-    if d == 0 {
-        return (0, 0);
-    }
-    // hue = p / d in OpenCV units, p >= 0
+    // hue = p / d in OpenCV units, p >= 0, by the largest channel (all
+    // three computed and one selected: no branch to mispredict)
+    let pr = 30 * (g - b);
+    let pr = pr + 180 * d * (pr < 0) as i32;
+    let pg = 60 * d + 30 * (b - r);
+    let pb = 120 * d + 30 * (r - g);
     let p = if v == r {
-        let n = 30 * (g - b);
-        if n < 0 { n + 180 * d } else { n }
+        pr
     } else if v == g {
-        60 * d + 30 * (b - r)
+        pg
     } else {
-        120 * d + 30 * (r - g)
+        pb
     };
-    // round half up: floor((p + d / 2) / d)
+    // round half up: floor((p + d / 2) / d); a grey (d = 0) gives (0, 0)
     ((2 * p + d) as u32, (2 * d) as u32)
 }
 
@@ -63,7 +64,8 @@ pub const fn colour_bit(c: ColourName) -> u8 {
 /// Bits kept per channel in the table index (64 levels: 4-wide bins).
 pub const LUT_BITS: u32 = 6;
 const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
-const SHIFT: u32 = 8 - LUT_BITS;
+/// Bits a channel value is shifted right by to give its table bin.
+pub const SHIFT: u32 = 8 - LUT_BITS;
 
 const COARSE_SIZE: usize = 1 << 15;
 const COARSE_VOTES: u8 = 4;
@@ -202,6 +204,14 @@ impl ColourLut {
     pub fn classify_coarse(&self, r: u8, g: u8, b: u8) -> u8 {
         let i = ((r as usize >> 3) << 10) | ((g as usize >> 3) << 5) | (b as usize >> 3);
         self.coarse[i & (COARSE_SIZE - 1)]
+    }
+
+    /// Class mask of a colour given by its table bins (each channel's
+    /// value `>> SHIFT`, below `1 << LUT_BITS`).
+    #[inline(always)]
+    pub fn classify_bins(&self, r: u8, g: u8, b: u8) -> u8 {
+        let i = ((r as usize) << (2 * LUT_BITS)) | ((g as usize) << LUT_BITS) | b as usize;
+        self.table[i & (LUT_SIZE - 1)]
     }
 
     /// Class mask of one pixel.

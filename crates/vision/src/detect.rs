@@ -458,7 +458,8 @@ impl Detector {
 /// The smallest coarse blobs (full-resolution pixels of area) that
 /// [`windows`] looks at.
 struct CoarseMinimums {
-    /// A centre dot: half the smallest centre-dot area.
+    /// A centre dot: more than the smallest centre-dot area (at least two
+    /// coarse cells: a single cell of team colour is a speck or fringe).
     team: f64,
     /// A marker: three coarse cells or more (one or two cells are
     /// interference specks and fringes; a dot of the smallest marker size
@@ -471,7 +472,7 @@ struct CoarseMinimums {
 impl CoarseMinimums {
     fn new(p: &DetectorParams, s2: f64) -> Self {
         CoarseMinimums {
-            team: 0.5 * p.centre_area.0 * s2,
+            team: p.centre_area.0 * s2 + 1.0,
             marker: (3.2 * p.marker_area.0 * s2).max(16.0 * s2),
             red: 0.5 * p.ball_area.0 * s2,
         }

@@ -462,23 +462,23 @@ fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec
     let s_mins = levels.map(|l| l.min[1] as u32);
     let v_mins = levels.map(|l| l.min[2] as u32);
     out.clear();
+    // branch-free: on noisy windows every test is a coin toss
     out.extend(rgb.iter().map(|&[r, g, b]| {
         let v = r.max(g).max(b) as u32;
-        if v < v_mins[0] || v > v_max || v == 0 {
-            return 0;
-        }
         let d = v - r.min(g).min(b) as u32;
         let n = 255 * d + v / 2;
-        // S >= s_mins[0] and S <= s_max
-        if n < s_mins[0] * v || n >= (s_max + 1) * v {
-            return 0;
-        }
-        if !hue.contains(r, g, b) {
-            return 0;
-        }
-        (0..RESEG_LEVELS).fold(0u8, |m, k| {
+        // V and S within the first level's bounds (S <= s_max is
+        // n < (s_max + 1) v), and the hue
+        let ok = (v >= v_mins[0])
+            & (v <= v_max)
+            & (v > 0)
+            & (n >= s_mins[0] * v)
+            & (n < (s_max + 1) * v)
+            & hue.contains(r, g, b);
+        let levels = (0..RESEG_LEVELS).fold(0u8, |m, k| {
             m | (((n >= s_mins[k] * v) & (v >= v_mins[k])) as u8) << k
-        })
+        });
+        levels & (ok as u8).wrapping_neg()
     }));
 }
 
@@ -500,19 +500,11 @@ impl HueBounds {
 
     fn contains(&self, r: u8, g: u8, b: u8) -> bool {
         let (n, den) = hue_fraction(r, g, b);
-        // hue 0: a grey, or 180 wrapped
-        let zero = den == 0 || n >= 180 * den;
-        let ge_lo = if zero {
-            self.lo == 0
-        } else {
-            n >= self.lo * den
-        };
-        let le_hi = zero || n < (self.hi + 1) * den;
-        if self.wrap {
-            ge_lo || le_hi
-        } else {
-            ge_lo && le_hi
-        }
+        // hue 0: a grey, or 180 wrapped (no branches: see level_masks)
+        let zero = (den == 0) | (n >= 180 * den);
+        let ge_lo = (zero & (self.lo == 0)) | (!zero & (n >= self.lo * den));
+        let le_hi = zero | (n < (self.hi + 1) * den);
+        (self.wrap & (ge_lo | le_hi)) | (!self.wrap & ge_lo & le_hi)
     }
 }
 

@@ -4,7 +4,7 @@
 //! and bounding box.
 
 use crate::calibration::ColourName;
-use crate::colour::{ColourLut, colour_bit};
+use crate::colour::{ColourLut, SHIFT, colour_bit};
 
 /// Smoothing applied before classification. A [1, 2, 1] binomial kernel:
 /// vertical alone evens out the interlaced chroma of analogue cameras
@@ -548,7 +548,9 @@ impl Segmenter {
                             .zip(&v[ia..ib])
                             .zip(&v[ia + 3..ib + 3])
                         {
-                            *o = ((l + 2 * m + r + 8) >> 4) as u8;
+                            // the smoothed value's table bin: >> 4 rounds
+                            // the sum of weights 16, >> 2 more its bin
+                            *o = ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
                         }
                     }
                     // frame edges: the missing neighbour is the pixel itself
@@ -556,8 +558,15 @@ impl Segmenter {
                         let m = v[i];
                         let l = if i >= va + 3 { v[i - 3] } else { m };
                         let r = if i + 3 < vb { v[i + 3] } else { m };
-                        out[i] = ((l + 2 * m + r + 8) >> 4) as u8;
+                        out[i] = ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
                     }
+                    // the row holds table bins: classify them
+                    let cls = &mut self.row_cls[xs..xe];
+                    for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(3)) {
+                        *c = lut.classify_bins(q[0], q[1], q[2]);
+                    }
+                    run_length(cls, xs, y as u16, &mut self.runs);
+                    return;
                 }
                 &self.row_rgb
             }
