@@ -12,21 +12,25 @@ use crate::render::{RenderParams, Renderer, encode_png};
 use crate::scene::{FrameTruth, random_scene};
 
 /// Error writing a frame set.
+///
+/// The messages of `CreateDir` and `Write` include the OS error's text, so
+/// `source()` does not also return it (an error chain printer would print
+/// it twice).
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
     #[error("invalid parameters: {0}")]
     Invalid(String),
-    #[error("cannot create output directory {path}: {source}")]
+    #[error("cannot create output directory {path}: {error}")]
     CreateDir {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{0} exists and is not a directory")]
     NotADirectory(PathBuf),
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {error}")]
     Write {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
@@ -60,16 +64,16 @@ pub fn write_frames(
     if dir.exists() && !dir.is_dir() {
         return Err(DatasetError::NotADirectory(dir.to_path_buf()));
     }
-    std::fs::create_dir_all(dir).map_err(|source| DatasetError::CreateDir {
+    std::fs::create_dir_all(dir).map_err(|error| DatasetError::CreateDir {
         path: dir.to_path_buf(),
-        source,
+        error,
     })?;
     let params = RenderParams { seed, ..params };
     let (w, h) = (params.width, params.height);
     let mut renderer = Renderer::new(params).map_err(DatasetError::Invalid)?;
     let write = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
-        write_atomic(&path, bytes, false).map_err(|source| DatasetError::Write { path, source })
+        write_atomic(&path, bytes, false).map_err(|error| DatasetError::Write { path, error })
     };
     write(
         "calibration.toml",
@@ -95,4 +99,54 @@ pub fn write_frames(
         robots: truths.iter().map(|t| t.robots.len()).sum(),
         balls: truths.iter().filter(|t| t.ball.is_some()).count(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// The OS error appears once in a printed error chain: in the message,
+    /// not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn io_errors_say_the_os_error_once() {
+        let base = std::env::temp_dir().join(format!("touchline-dataset-{}", std::process::id()));
+        std::fs::create_dir_all(&base).unwrap();
+
+        // The output directory cannot be created under a plain file.
+        let file = base.join("file");
+        std::fs::write(&file, b"x").unwrap();
+        let dir = file.join("frames");
+        let e = write_frames(&dir, 1, 1, RenderParams::default()).unwrap_err();
+        let DatasetError::CreateDir { error, .. } = &e else {
+            panic!("{e:?}");
+        };
+        let os = error.to_string();
+        assert_eq!(
+            e.to_string(),
+            format!("cannot create output directory {}: {os}", dir.display())
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+
+        // A file cannot replace a directory of the same name.
+        let dir = base.join("frames");
+        std::fs::create_dir_all(dir.join("calibration.toml").join("in-the-way")).unwrap();
+        let e = write_frames(&dir, 1, 1, RenderParams::default()).unwrap_err();
+        let DatasetError::Write { error, .. } = &e else {
+            panic!("{e:?}");
+        };
+        let os = error.to_string();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "cannot write {}: {os}",
+                dir.join("calibration.toml").display()
+            )
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+
+        std::fs::remove_dir_all(&base).unwrap();
+    }
 }
