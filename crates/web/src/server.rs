@@ -21,15 +21,24 @@ use crate::message::{Control, tagged};
 use crate::player::{self, Hub, Outgoing, Published};
 use crate::source::{Frame, FrameSource};
 
+/// Why serving stopped. The messages include the OS error's text, so
+/// `source()` does not also return it (an error chain printer would print
+/// it twice).
 #[derive(Debug, thiserror::Error)]
 pub enum WebError {
-    #[error("cannot listen on {addr}: {source}")]
+    #[error("cannot listen on {addr}: {error}")]
     Bind {
         addr: SocketAddr,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("server failed: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
+}
+
+impl From<std::io::Error> for WebError {
+    fn from(e: std::io::Error) -> Self {
+        WebError::Io(e)
+    }
 }
 
 #[derive(Clone)]
@@ -127,7 +136,7 @@ impl App {
         rt.block_on(async move {
             let listener = tokio::net::TcpListener::bind(addr)
                 .await
-                .map_err(|source| WebError::Bind { addr, source })?;
+                .map_err(|error| WebError::Bind { addr, error })?;
             on_listening(listener.local_addr()?);
             axum::serve(listener, self.router())
                 .with_graceful_shutdown(async {
@@ -516,6 +525,30 @@ mod tests {
     fn error_of(bytes: &[u8]) -> String {
         let v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
         v["error"].as_str().unwrap().to_string()
+    }
+
+    /// The OS error appears once in a printed error chain: in the message,
+    /// not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn serve_errors_say_the_os_error_once() {
+        use std::error::Error as _;
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = taken.local_addr().unwrap();
+        let os = std::net::TcpListener::bind(addr).unwrap_err().to_string();
+        let (app, _) = app("bind");
+        let e = app
+            .serve(addr, |_| panic!("bound a port in use"))
+            .unwrap_err();
+        assert!(matches!(e, WebError::Bind { .. }), "{e:?}");
+        assert_eq!(e.to_string(), format!("cannot listen on {addr}: {os}"));
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
+
+        let os = std::io::Error::from(std::io::ErrorKind::ConnectionReset);
+        let os_text = os.to_string();
+        let e = WebError::from(os);
+        assert_eq!(e.to_string(), format!("server failed: {os_text}"));
+        assert!(e.source().is_none(), "{:?}", e.source());
     }
 
     #[tokio::test]

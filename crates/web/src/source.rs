@@ -62,6 +62,9 @@ pub struct Tick {
     pub frame: Option<Frame>,
 }
 
+/// Why a source gave no tick. `Io`'s message includes the OS error's text,
+/// so `source()` does not also return it (an error chain printer would
+/// print it twice).
 #[derive(Debug, thiserror::Error)]
 pub enum SourceError {
     #[error("{0}")]
@@ -72,11 +75,8 @@ pub enum SourceError {
         line: usize,
         message: String,
     },
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot read {path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("this source cannot {0}")]
     Unsupported(&'static str),
     #[error("{0}")]
@@ -283,9 +283,9 @@ pub struct ReplaySource {
 impl ReplaySource {
     /// Reads and checks the whole file; an error names the line.
     pub fn open(path: &Path) -> Result<Self, SourceError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SourceError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| SourceError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Self::parse(&text, path)
     }
@@ -505,5 +505,22 @@ mod tests {
         )
         .unwrap();
         assert!(r.next_tick().is_err());
+    }
+
+    /// The OS error appears once in a printed error chain: in the message,
+    /// not again as a `source()` (a chain printer prints both).
+    #[test]
+    fn unreadable_replay_says_the_os_error_once() {
+        use std::error::Error as _;
+        let path = Path::new("/nonexistent/touchline-replay.jsonl");
+        let os = std::fs::read_to_string(path).unwrap_err().to_string();
+        let e = ReplaySource::open(path).err().unwrap();
+        assert!(matches!(e, SourceError::Io { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!("cannot read {}: {os}", path.display())
+        );
+        assert_eq!(e.to_string().matches(&os).count(), 1, "{e}");
+        assert!(e.source().is_none(), "{:?}", e.source());
     }
 }
