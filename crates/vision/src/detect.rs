@@ -609,7 +609,7 @@ fn windows(
 
 /// Margin around a coarse red blob's box classified at full resolution
 /// to see the blob itself (a blob cut by it is looked at further anyway).
-const BALL_MARGIN_PX: f64 = 4.0;
+const BALL_MARGIN_PX: f64 = 8.0;
 
 /// Full-resolution windows, the reach of the ball's group-of-dots rule
 /// plus a dot, around every red blob of the fine pass that can be the ball

@@ -226,7 +226,7 @@ impl Segmenter {
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
             components(
-                &self.crun[bit_index(c)],
+                self.crun.get(bit_index(c)),
                 c,
                 min_area.div_ceil(cell),
                 &mut self.parent,
@@ -369,7 +369,7 @@ impl Segmenter {
         out: &mut Vec<Blob>,
     ) {
         components(
-            &self.crun[bit_index(c)],
+            self.crun.get(bit_index(c)),
             c,
             min_area,
             &mut self.parent,
@@ -583,7 +583,7 @@ impl Segmenter {
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             components(
-                &self.crun[bit_index(c)],
+                self.crun.get(bit_index(c)),
                 c,
                 min_area,
                 &mut self.parent,
@@ -599,22 +599,40 @@ impl Segmenter {
 /// Runs split by class bit: list `k` holds the runs whose mask has bit
 /// `k`, as `(y, x0, x1)`, horizontally adjacent ones joined (one pass over
 /// the runs, looking only at the bits each has).
-type Lists = [Vec<(u16, u16, u16)>; 8];
+/// Each list starts with a sentinel entry (no run touches it).
+#[derive(Debug, Default, Clone)]
+struct Lists([Vec<(u16, u16, u16)>; 8]);
+
+impl Lists {
+    /// The runs with bit `k`.
+    fn get(&self, k: usize) -> &[(u16, u16, u16)] {
+        self.0[k & 7].get(1..).unwrap_or(&[])
+    }
+}
 
 /// Fill `lists` from `runs` (row order, then x order; see [`Lists`]).
+/// Without data-dependent branches: each run is written where it goes (the
+/// list's end, or over its last run when it joins that one) and the length
+/// set after it.
 fn split_runs(runs: &[Run], lists: &mut Lists) {
-    for l in lists.iter_mut() {
+    const SENTINEL: (u16, u16, u16) = (u16::MAX, u16::MAX, u16::MAX);
+    for l in lists.0.iter_mut() {
         l.clear();
+        l.push(SENTINEL);
     }
     for r in runs {
         let mut m = r.mask;
         while m != 0 {
-            let l = &mut lists[m.trailing_zeros() as usize];
+            let l = &mut lists.0[m.trailing_zeros() as usize];
             m &= m - 1;
-            match l.last_mut() {
-                Some(last) if last.0 == r.y && last.2 == r.x0 => last.2 = r.x1,
-                _ => l.push((r.y, r.x0, r.x1)),
-            }
+            let n = l.len();
+            let last = l[n - 1];
+            let join = (last.0 == r.y) & (last.2 == r.x0);
+            let at = n - join as usize;
+            let x0 = if join { last.1 } else { r.x0 };
+            l.push(SENTINEL);
+            l[at] = (r.y, x0, r.x1);
+            l.truncate(at + 1);
         }
     }
 }
@@ -637,6 +655,7 @@ fn components(
     out: &mut Vec<Blob>,
 ) {
     out.clear();
+    let mut edges: Vec<(u32, u32)> = Vec::new();
     let n = crun.len();
     parent.clear();
     parent.extend(0..n as u32);
@@ -654,19 +673,26 @@ fn components(
             // pair and moves past the run that ends first (no inner loops,
             // whose exits are hard to predict on noisy rows). 8-connected:
             // [x0, x1) touches [px0, px1) when x0 <= px1 and px0 <= x1.
+            // The touching pairs are collected without a branch, then
+            // joined.
             let (mut i, mut j) = (c0, p0);
+            edges.clear();
+            edges.resize((c1 - c0) + (p1 - p0), (0, 0));
+            let mut e = 0;
             while i < c1 && j < p1 {
                 let (_, x0, x1) = crun[i];
                 let (_, px0, px1) = crun[j];
-                if x0 <= px1 && px0 <= x1 {
-                    union(parent, i as u32, j as u32);
-                }
+                edges[e] = (i as u32, j as u32);
+                e += (x0 <= px1 && px0 <= x1) as usize;
                 // runs of a row neither overlap nor touch: the current one
                 // can still touch the next previous run only if it ends
                 // beyond this one
                 let next_i = x1 < px1;
                 i += next_i as usize;
                 j += (!next_i) as usize;
+            }
+            for &(a, b) in &edges[..e] {
+                union(parent, a, b);
             }
         }
         p0 = c0;
@@ -686,8 +712,13 @@ fn components(
             y_max: 0,
         },
     );
+    // every run's parent is a run before it (roots are the first of their
+    // set): in index order, a parent's parent is already its root
+    for i in 0..n {
+        parent[i] = parent[parent[i] as usize];
+    }
     for (i, &(y, x0, x1)) in crun.iter().enumerate() {
-        let root = find(parent, i as u32) as usize;
+        let root = parent[i] as usize;
         let len = (x1 - x0) as u32;
         let a = &mut acc[root];
         a.area += len;
@@ -699,8 +730,15 @@ fn components(
         a.y_min = a.y_min.min(y);
         a.y_max = a.y_max.max(y);
     }
+    // the roots large enough, gathered without a branch, then their blobs
+    let mut k = 0;
     for (i, a) in acc.iter().enumerate() {
-        if parent[i] as usize == i && a.area >= min_area.max(1) {
+        parent[k] = i as u32;
+        k += (a.area >= min_area.max(1)) as usize;
+    }
+    for &i in &parent[..k] {
+        let a = &acc[i as usize];
+        {
             out.push(Blob {
                 colour: c,
                 area: a.area,
@@ -768,7 +806,7 @@ impl MaskRegions {
     /// colour `c`, largest first (as [`Segmenter`]'s blobs).
     pub fn blobs(&mut self, bit: u8, c: ColourName, out: &mut Vec<Blob>) {
         components(
-            &self.crun[bit.trailing_zeros() as usize & 7],
+            self.crun.get(bit.trailing_zeros() as usize),
             c,
             1,
             &mut self.parent,
@@ -785,47 +823,56 @@ const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
 /// Append the non-zero runs of one classified row (`cls[0]` is pixel `x0`).
-/// Run boundaries are found eight classes at a time (a word compared with
-/// itself shifted by one class), so a row costs per word and per boundary,
-/// not per pixel, with few hard-to-predict branches on noisy rows.
+/// The row's boundaries (a class unlike the one before) are gathered 64
+/// positions at a time into a bit mask, eight at a time from a word
+/// compared with itself shifted by one class, and then visited bit by bit:
+/// few branches depend on the data, which on noisy rows would be coin
+/// tosses.
 fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
     let n = cls.len();
     if n == 0 {
         return;
     }
-    let (mut start, mut cur) = (0usize, cls[0]);
+    // a run of background is written and dropped again (no branch)
     let emit = |runs: &mut Vec<Run>, start: usize, end: usize, mask: u8| {
-        if mask != 0 {
-            runs.push(Run {
-                y,
-                x0: (x0 + start) as u16,
-                x1: (x0 + end) as u16,
-                mask,
-            });
-        }
+        let k = runs.len();
+        runs.push(Run {
+            y,
+            x0: (x0 + start) as u16,
+            x1: (x0 + end) as u16,
+            mask,
+        });
+        runs.truncate(k + (mask != 0) as usize);
     };
     const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
-    let mut p = 1;
-    while p + 8 <= n {
-        let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
-        let d = word(p) ^ word(p - 1);
-        // bit 7 of each byte of `d` that is not zero: a boundary there
-        let mut m = (((d & LOW7) + LOW7) | d) & !LOW7;
-        while m != 0 {
-            let q = p + m.trailing_zeros() as usize / 8;
-            m &= m - 1;
+    // gathers bit 8t of a word into bit t of its top byte
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
+    let (mut start, mut cur) = (0usize, cls[0]);
+    let mut c = 1;
+    while c < n {
+        let end = (c + 64).min(n);
+        let mut bits = 0u64;
+        let mut p = c;
+        while p + 8 <= end {
+            let d = word(p) ^ word(p - 1);
+            // bit 7 of each byte of `d` that is not zero
+            let m = (((d & LOW7) + LOW7) | d) & !LOW7;
+            bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (p - c);
+            p += 8;
+        }
+        while p < end {
+            bits |= ((cls[p] != cls[p - 1]) as u64) << (p - c);
+            p += 1;
+        }
+        while bits != 0 {
+            let q = c + bits.trailing_zeros() as usize;
+            bits &= bits - 1;
             emit(runs, start, q, cur);
             start = q;
             cur = cls[q];
         }
-        p += 8;
-    }
-    for q in p..n {
-        if cls[q] != cls[q - 1] {
-            emit(runs, start, q, cur);
-            start = q;
-            cur = cls[q];
-        }
+        c = end;
     }
     emit(runs, start, n, cur);
 }
