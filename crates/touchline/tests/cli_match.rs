@@ -225,11 +225,10 @@ fn play_errors_are_clear() {
         cal,
     ]);
     assert!(!out.status.success());
-    assert!(
-        text(&out.stderr).contains("/dev/nonexistent-stick"),
-        "{}",
-        text(&out.stderr)
-    );
+    let e = text(&out.stderr);
+    assert!(e.contains("cannot use the radio stick"), "{e}");
+    assert_eq!(e.matches("/dev/nonexistent-stick").count(), 1, "{e}");
+    assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
     // no such camera
     let out = touchline(&[
         "play",

@@ -158,9 +158,14 @@ fn send_refuses_bad_input_clearly() {
         "spin 900",
     ]);
     assert_eq!(out.status.code(), Some(1));
+    // What was done, which path and why, each said once.
     let e = text(&out.stderr);
-    assert!(e.contains("/nonexistent/stick"), "{e}");
-    assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+    assert_eq!(
+        e.trim_end(),
+        "error: cannot use the radio stick: link disconnected: \
+         cannot open /nonexistent/stick: No such file or directory",
+        "{e}"
+    );
     for sub in [&["listen"][..], &["setup", "--channel", "67"][..]] {
         let mut args = vec!["radio"];
         args.extend_from_slice(sub);
@@ -168,7 +173,8 @@ fn send_refuses_bad_input_clearly() {
         let out = touchline(&args);
         assert_eq!(out.status.code(), Some(1), "{args:?}");
         let e = text(&out.stderr);
-        assert!(e.contains("/nonexistent/stick"), "{e}");
+        assert!(e.starts_with("error: cannot use the radio stick: "), "{e}");
+        assert_eq!(e.matches("/nonexistent/stick").count(), 1, "{e}");
         assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
     }
 }

@@ -16,6 +16,8 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use comms::{Clock, CommsConfig, SerialConfig, SerialLink, StickConfig, setup_stick};
 
+use super::radio::on_port;
+
 #[derive(Clone, Copy, ValueEnum)]
 pub enum TeamArg {
     Yellow,
@@ -157,13 +159,18 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
     let mut input = runner::pitch::FrameInput::open(&args.camera, size)?;
 
     let mut clock = WallClock(Instant::now());
-    let mut link = SerialLink::open(SerialConfig::new(args.radio.clone()), clock.now())
-        .with_context(|| format!("cannot use the radio stick on {}", args.radio))?;
+    let mut link =
+        SerialLink::open(SerialConfig::new(args.radio.clone()), clock.now()).map_err(|e| {
+            let on = on_port(&args.radio, &e);
+            anyhow::Error::new(e).context(format!("cannot use the radio stick{on}"))
+        })?;
     if let Some(channel) = args.stick_channel {
         let config = StickConfig::new(channel);
         config.validate()?;
-        setup_stick(&mut link, config, &mut clock, Duration::from_millis(2))
-            .with_context(|| format!("set-up of the radio stick on {} failed", args.radio))?;
+        setup_stick(&mut link, config, &mut clock, Duration::from_millis(2)).map_err(|e| {
+            let on = on_port(&args.radio, &e);
+            anyhow::Error::new(e).context(format!("set-up of the radio stick{on} failed"))
+        })?;
         eprintln!("radio stick on {} set up on channel {channel}", args.radio);
     }
     // A new sequence number range per run: the robots drop a repeat of the

@@ -32,8 +32,22 @@ impl PortArgs {
     fn open(&self, now: Duration) -> anyhow::Result<SerialLink> {
         let mut config = SerialConfig::new(&self.port);
         config.baud = self.baud;
-        SerialLink::open(config, now)
-            .with_context(|| format!("cannot use radio stick {}", self.port))
+        SerialLink::open(config, now).map_err(|e| {
+            let on = on_port(&self.port, &e);
+            anyhow::Error::new(e).context(format!("cannot use the radio stick{on}"))
+        })
+    }
+}
+
+/// `" on PORT"` to name the stick's port in a message about `e`, or `""`
+/// when `e` already names it: a serial link's errors do ("cannot open
+/// /dev/ttyACM0: No such file or directory"), and the path said twice reads
+/// as two devices.
+pub(super) fn on_port(port: &str, e: &dyn std::fmt::Display) -> String {
+    if e.to_string().contains(port) {
+        String::new()
+    } else {
+        format!(" on {port}")
     }
 }
 
@@ -136,8 +150,10 @@ pub fn run(cmd: RadioCmd) -> anyhow::Result<ExitCode> {
             config.validate()?;
             let mut link = port.open(clock.now())?;
             let pan = config.pan_id.clone();
-            setup_stick(&mut link, config, &mut clock, Duration::from_millis(2))
-                .with_context(|| format!("set-up of the radio stick on {} failed", port.port))?;
+            setup_stick(&mut link, config, &mut clock, Duration::from_millis(2)).map_err(|e| {
+                let on = on_port(&port.port, &e);
+                anyhow::Error::new(e).context(format!("set-up of the radio stick{on} failed"))
+            })?;
             println!(
                 "radio stick on {} set up: channel {channel}, PAN ID {pan}, encryption on",
                 port.port
@@ -217,8 +233,8 @@ fn send(
         match mgr.poll(now) {
             Err(e) if link_up => {
                 eprintln!(
-                    "radio stick {} unreachable ({e}); resending if it comes back within the timeout",
-                    port.port
+                    "radio stick{} unreachable ({e}); resending if it comes back within the timeout",
+                    on_port(&port.port, &e)
                 );
                 link_up = false;
             }
@@ -390,5 +406,18 @@ fn frame_json(p: &protocol::Packet<&[u8]>, t_ms: f64) -> serde_json::Value {
             }
             v
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::on_port;
+
+    #[test]
+    fn the_port_is_named_once() {
+        let named = "link disconnected: cannot open /dev/ttyACM0: No such file or directory";
+        assert_eq!(on_port("/dev/ttyACM0", &named), "");
+        let unnamed = "radio stick did not answer ATDN with OK within 2s";
+        assert_eq!(on_port("/dev/ttyACM0", &unnamed), " on /dev/ttyACM0");
     }
 }
