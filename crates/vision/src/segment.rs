@@ -71,6 +71,7 @@ pub struct Segmenter {
     /// Runs split by class bit (see [`split_runs`]).
     crun: Lists,
     parent: Vec<u32>,
+    edges: Vec<(u32, u32)>,
     acc: Vec<Acc>,
     /// Runs of the coarse pass.
     coarse_runs: Vec<Run>,
@@ -221,7 +222,7 @@ impl Segmenter {
             }
             run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
         }
-        split_runs(&self.coarse_runs, &mut self.crun);
+        split_runs(&self.coarse_runs, &mut self.crun, u8::MAX);
         let cell = (CELL_W * CELL_H) as u32;
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
@@ -230,6 +231,7 @@ impl Segmenter {
                 c,
                 min_area.div_ceil(cell),
                 &mut self.parent,
+                &mut self.edges,
                 &mut self.acc,
                 &mut out,
             );
@@ -332,7 +334,7 @@ impl Segmenter {
         min_area: u32,
         check_side: u32,
     ) {
-        split_runs(&self.runs, &mut self.crun);
+        split_runs(&self.runs, &mut self.crun, u8::MAX);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
@@ -352,7 +354,7 @@ impl Segmenter {
         check_side: u32,
         out: &mut Vec<Blob>,
     ) {
-        split_runs(&self.runs, &mut self.crun);
+        split_runs(&self.runs, &mut self.crun, colour_bit(c));
         self.split_colour_blobs(c, width, height, rows, min_area, check_side, out);
     }
 
@@ -373,6 +375,7 @@ impl Segmenter {
             c,
             min_area,
             &mut self.parent,
+            &mut self.edges,
             &mut self.acc,
             out,
         );
@@ -579,7 +582,7 @@ impl Segmenter {
     }
 
     fn all_components(&mut self, min_area: u32) {
-        split_runs(&self.runs, &mut self.crun);
+        split_runs(&self.runs, &mut self.crun, u8::MAX);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             components(
@@ -587,6 +590,7 @@ impl Segmenter {
                 c,
                 min_area,
                 &mut self.parent,
+                &mut self.edges,
                 &mut self.acc,
                 &mut out,
             );
@@ -599,42 +603,51 @@ impl Segmenter {
 /// Runs split by class bit: list `k` holds the runs whose mask has bit
 /// `k`, as `(y, x0, x1)`, horizontally adjacent ones joined (one pass over
 /// the runs, looking only at the bits each has).
-/// Each list starts with a sentinel entry (no run touches it).
+/// Each list starts with a sentinel entry (no run touches it); the buffers
+/// only grow, `len` says how much of each is the list.
 #[derive(Debug, Default, Clone)]
-struct Lists([Vec<(u16, u16, u16)>; 8]);
+struct Lists {
+    data: [Vec<(u16, u16, u16)>; 8],
+    len: [usize; 8],
+}
 
 impl Lists {
     /// The runs with bit `k`.
     fn get(&self, k: usize) -> &[(u16, u16, u16)] {
-        self.0[k & 7].get(1..).unwrap_or(&[])
+        let k = k & 7;
+        self.data[k].get(1..self.len[k]).unwrap_or(&[])
     }
 }
 
-/// Fill `lists` from `runs` (row order, then x order; see [`Lists`]).
+/// Fill `lists` from `runs` (row order, then x order; see [`Lists`]), the
+/// lists of the bits in `wanted` (the others are left empty).
 /// Without data-dependent branches: each run is written where it goes (the
-/// list's end, or over its last run when it joins that one) and the length
-/// set after it.
-fn split_runs(runs: &[Run], lists: &mut Lists) {
+/// list's end, or over its last run when it joins that one).
+fn split_runs(runs: &[Run], lists: &mut Lists, wanted: u8) {
     const SENTINEL: (u16, u16, u16) = (u16::MAX, u16::MAX, u16::MAX);
-    for l in lists.0.iter_mut() {
-        l.clear();
-        l.push(SENTINEL);
+    let mut len = [1usize; 8];
+    let mut last = [SENTINEL; 8];
+    for d in lists.data.iter_mut() {
+        if d.len() < runs.len() + 1 {
+            d.resize(runs.len() + 1, SENTINEL);
+        }
+        d[0] = SENTINEL;
     }
     for r in runs {
-        let mut m = r.mask;
+        let mut m = r.mask & wanted;
         while m != 0 {
-            let l = &mut lists.0[m.trailing_zeros() as usize];
+            let k = (m.trailing_zeros() & 7) as usize;
             m &= m - 1;
-            let n = l.len();
-            let last = l[n - 1];
-            let join = (last.0 == r.y) & (last.2 == r.x0);
+            let (n, l) = (len[k], last[k]);
+            let join = (l.0 == r.y) & (l.2 == r.x0);
             let at = n - join as usize;
-            let x0 = if join { last.1 } else { r.x0 };
-            l.push(SENTINEL);
-            l[at] = (r.y, x0, r.x1);
-            l.truncate(at + 1);
+            let run = (r.y, if join { l.1 } else { r.x0 }, r.x1);
+            lists.data[k][at] = run;
+            last[k] = run;
+            len[k] = at + 1;
         }
     }
+    lists.len = len;
 }
 
 /// Index of a colour's bit in a class mask (its list in [`Lists`]).
@@ -651,12 +664,18 @@ fn components(
     c: ColourName,
     min_area: u32,
     parent: &mut Vec<u32>,
+    edges: &mut Vec<(u32, u32)>,
     acc: &mut Vec<Acc>,
     out: &mut Vec<Blob>,
 ) {
     out.clear();
-    let mut edges: Vec<(u32, u32)> = Vec::new();
     let n = crun.len();
+    // touching pairs: a walk over two rows takes fewer steps than the
+    // rows have runs, so 2n entries hold them all
+    if edges.len() < 2 * n + 1 {
+        edges.resize(2 * n + 1, (0, 0));
+    }
+    let mut e = 0;
     parent.clear();
     parent.extend(0..n as u32);
     // two pointers: previous row's runs [p0, p1), current row's [c0, c1)
@@ -673,12 +692,10 @@ fn components(
             // pair and moves past the run that ends first (no inner loops,
             // whose exits are hard to predict on noisy rows). 8-connected:
             // [x0, x1) touches [px0, px1) when x0 <= px1 and px0 <= x1.
-            // The touching pairs are collected without a branch, then
-            // joined.
+            // The touching pairs are collected without a branch (each
+            // step writes one, which counts only if the runs touch), and
+            // joined after the walk.
             let (mut i, mut j) = (c0, p0);
-            edges.clear();
-            edges.resize((c1 - c0) + (p1 - p0), (0, 0));
-            let mut e = 0;
             while i < c1 && j < p1 {
                 let (_, x0, x1) = crun[i];
                 let (_, px0, px1) = crun[j];
@@ -691,13 +708,13 @@ fn components(
                 i += next_i as usize;
                 j += (!next_i) as usize;
             }
-            for &(a, b) in &edges[..e] {
-                union(parent, a, b);
-            }
         }
         p0 = c0;
         p1 = c1;
         c0 = c1;
+    }
+    for &(a, b) in &edges[..e] {
+        union(parent, a, b);
     }
     acc.clear();
     acc.resize(
@@ -785,6 +802,7 @@ pub(crate) struct MaskRegions {
     runs: Vec<Run>,
     crun: Lists,
     parent: Vec<u32>,
+    edges: Vec<(u32, u32)>,
     acc: Vec<Acc>,
 }
 
@@ -799,7 +817,7 @@ impl MaskRegions {
         for (i, row) in masks.chunks_exact(rw).enumerate() {
             run_length(row, x0, (y0 + i) as u16, &mut self.runs);
         }
-        split_runs(&self.runs, &mut self.crun);
+        split_runs(&self.runs, &mut self.crun, u8::MAX);
     }
 
     /// The 8-connected blobs of the pixels whose mask has `bit`, labelled
@@ -810,6 +828,7 @@ impl MaskRegions {
             c,
             1,
             &mut self.parent,
+            &mut self.edges,
             &mut self.acc,
             out,
         );
@@ -848,6 +867,7 @@ fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
     // gathers bit 8t of a word into bit t of its top byte
     const GATHER: u64 = 0x0102_0408_1020_4080;
     let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
+    runs.reserve(n + 1);
     let (mut start, mut cur) = (0usize, cls[0]);
     let mut c = 1;
     while c < n {
