@@ -426,7 +426,8 @@ impl Detector {
             self.red = red;
             self.seg
                 .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
-            self.seg.region_blobs(w, h, rows, min_area, check_side);
+            self.seg
+                .region_blobs(w, h, rows, min_area, check_side, u8::MAX);
         } else {
             self.seg.segment(
                 frame.data(),
@@ -458,8 +459,8 @@ impl Detector {
 /// The smallest coarse blobs (full-resolution pixels of area) that
 /// [`windows`] looks at.
 struct CoarseMinimums {
-    /// A centre dot: more than the smallest centre-dot area (at least two
-    /// coarse cells: a single cell of team colour is a speck or fringe).
+    /// A centre dot: half the smallest centre-dot area (a dot of that
+    /// size, pale or dim, can show in a single coarse cell).
     team: f64,
     /// A marker: three coarse cells or more (one or two cells are
     /// interference specks and fringes; a dot of the smallest marker size
@@ -472,7 +473,7 @@ struct CoarseMinimums {
 impl CoarseMinimums {
     fn new(p: &DetectorParams, s2: f64) -> Self {
         CoarseMinimums {
-            team: p.centre_area.0 * s2 + 1.0,
+            team: 0.5 * p.centre_area.0 * s2,
             marker: (3.2 * p.marker_area.0 * s2).max(16.0 * s2),
             red: 0.5 * p.ball_area.0 * s2,
         }

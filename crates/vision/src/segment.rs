@@ -325,7 +325,9 @@ impl Segmenter {
     /// bounding box, one pixel larger, leaves the region (within `rows`)
     /// may be part of a larger one cut by the region: it is marked
     /// [`Blob::clipped`] (checked for blobs at most `check_side` pixels a
-    /// side; larger ones are never a dot or a ball anyway).
+    /// side; larger ones are never a dot or a ball anyway). Only the
+    /// colours whose bits are in `wanted` are found (the others' lists are
+    /// left empty).
     pub fn region_blobs(
         &mut self,
         width: usize,
@@ -333,11 +335,16 @@ impl Segmenter {
         rows: &[(u16, u16)],
         min_area: u32,
         check_side: u32,
+        wanted: u8,
     ) {
-        split_runs(&self.runs, &mut self.crun, u8::MAX);
+        split_runs(&self.runs, &mut self.crun, wanted);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
-            self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
+            if wanted & colour_bit(c) != 0 {
+                self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
+            } else {
+                out.clear();
+            }
             self.blobs[i] = out;
         }
     }

@@ -1,7 +1,8 @@
 //! Coarse-to-fine segmentation (classify 2 x 2 averages first, then full
 //! resolution only around team-colour and red blobs) must give the same
 //! detections as one full-resolution pass over the whole crop: on every
-//! labelled real frame, with thresholds from one or two clicks per colour,
+//! labelled real frame, with thresholds from one or two clicks per colour
+//! (taken from the first labels or the last),
 //! clean and degraded (noise, darker, brighter, colour cast), and on frames
 //! with plates and balls drawn at random places.
 mod common;
@@ -80,9 +81,12 @@ fn coarse_to_fine_matches_a_full_pass_on_the_real_frames() {
                 common::calibrate(&p, &common::load("pitch1.png"), 2),
             ]
         } else {
+            // clicks at the labels in order and from the last label back
             vec![
                 common::calibrate(&l, &img, 1),
                 common::calibrate(&l, &img, 2),
+                common::calibrate_from(&l, &img, 1, true),
+                common::calibrate_from(&l, &img, 2, true),
             ]
         };
         for cal in &sources {
