@@ -376,7 +376,7 @@ impl Detector {
             let coarse_min = m.team.min(m.marker).min(m.red).floor().max(1.0) as u32;
             self.seg
                 .coarse(frame.data(), w, h, &fg.rows, lut, coarse_min);
-            windows(&self.seg.coarse_blobs, p, s, &mut self.rects);
+            windows(&self.seg.coarse_blobs, (w, h), p, s, &mut self.rects);
             let (rows, data) = (&fg.rows, frame.data());
             self.seg
                 .fine(data, w, h, rows, &self.rects, lut, p.smoothing);
@@ -489,6 +489,7 @@ impl CoarseMinimums {
 /// thresholds) gets windows around the marker blobs near it instead.
 fn windows(
     coarse: &[Vec<Blob>; 5],
+    (width, height): (usize, usize),
     p: &DetectorParams,
     s: f64,
     out: &mut Vec<(usize, usize, usize, usize)>,
@@ -519,6 +520,24 @@ fn windows(
         let b = markers.partition_point(|m| m.cx <= x1);
         &markers[a..b.max(a)]
     };
+    // 8 x 8 px cells within the marker search reach of some marker: a
+    // team-colour blob elsewhere (most, on a noisy frame) is passed over
+    // at once
+    const G: usize = 8;
+    let (gw, gh) = (width / G + 1, height / G + 1);
+    let mut near_marker = vec![false; gw * gh];
+    let search = half + 2.0;
+    for m in &markers {
+        let gx = |x: f64| (x.max(0.0) as usize / G).min(gw - 1);
+        let gy = |y: f64| (y.max(0.0) as usize / G).min(gh - 1);
+        for y in gy(m.cy - search)..=gy(m.cy + search) {
+            near_marker[y * gw + gx(m.cx - search)..=y * gw + gx(m.cx + search)].fill(true);
+        }
+    }
+    let may_have_markers = |b: &Blob| {
+        let (x, y) = (b.cx.max(0.0) as usize / G, b.cy.max(0.0) as usize / G);
+        near_marker[y.min(gh - 1) * gw + x.min(gw - 1)]
+    };
     // whole dots (up to about 8 px from their centroid at 640 x 480)
     // around every centroid the plate rules look at (half + 2)
     let dot_r = 8.0 * s;
@@ -531,6 +550,9 @@ fn windows(
                 continue;
             }
             let big = b.width() as f64 > max_side + 4.0 || b.height() as f64 > max_side + 4.0;
+            if !big && !may_have_markers(b) {
+                continue;
+            }
             if !big {
                 // a plate needs two marker dots at least (or one blob of
                 // two merged ones) within 1.9 spacings of its centre
