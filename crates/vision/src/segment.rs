@@ -707,7 +707,7 @@ fn components(
                 let (_, x0, x1) = crun[i];
                 let (_, px0, px1) = crun[j];
                 edges[e] = (i as u32, j as u32);
-                e += (x0 <= px1 && px0 <= x1) as usize;
+                e += ((x0 <= px1) & (px0 <= x1)) as usize;
                 // runs of a row neither overlap nor touch: the current one
                 // can still touch the next previous run only if it ends
                 // beyond this one
