@@ -428,6 +428,7 @@ impl Segmenter {
         smoothing: Smoothing,
     ) {
         const NEW: u8 = 2;
+        const ONES: u64 = 0x0101_0101_0101_0101;
         let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
         let first_new = self.spans.len();
         // mark the new cells, and per cell row the x range they are in
@@ -442,11 +443,20 @@ impl Segmenter {
             let (ry0, ry1) = (y0 / 2, (y1.min(height - 1) / 2).min(ch - 1));
             for cy in ry0..=ry1 {
                 let row = &mut self.roi[cy * cw..(cy + 1) * cw];
-                // branch-free (vectorised): cells not yet in become NEW
-                let mut fresh = 0u8;
-                for c in &mut row[cx0..=cx1] {
+                // branch-free, eight cells a word: cells not yet in (0)
+                // become NEW (cells hold 0, 1 or NEW = 2)
+                let mut fresh = 0u64;
+                let cells = &mut row[cx0..=cx1];
+                let mut words = cells.chunks_exact_mut(8);
+                for w8 in &mut words {
+                    let w = u64::from_ne_bytes((&*w8).try_into().expect("8 cells"));
+                    let zero = !(w | (w >> 1)) & ONES;
+                    fresh |= zero;
+                    w8.copy_from_slice(&(w | (zero << 1)).to_ne_bytes());
+                }
+                for c in words.into_remainder() {
                     let z = (*c == 0) as u8;
-                    fresh |= z;
+                    fresh |= z as u64;
                     *c |= z * NEW;
                 }
                 if fresh != 0 {
@@ -482,6 +492,13 @@ impl Segmenter {
                     continue;
                 }
                 let start = cx;
+                while cx + 8 <= hi + 1
+                    && u64::from_ne_bytes(row[cx..cx + 8].try_into().expect("8 cells"))
+                        == u64::from_ne_bytes([NEW; 8])
+                {
+                    row[cx..cx + 8].fill(1);
+                    cx += 8;
+                }
                 while cx <= hi && row[cx] == NEW {
                     row[cx] = 1;
                     cx += 1;
@@ -1091,6 +1108,72 @@ mod tests {
                     proptest::prop_assert_eq!([g.x_min, g.y_min, g.x_max, g.y_max], *bx);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn fine_region_is_the_union_of_the_rects_in_whole_cells() {
+        // random rects in two calls (fine, then extend): the classified
+        // pixels are those of the union, rounded out to 2 x 2 cells and cut
+        // to the frame and the crop, each classified once
+        let (w, h) = (97, 61);
+        let rgb = image(w, h, |x, y| if (x + y) % 7 == 0 { YELLOW } else { GREY });
+        let lut = ColourLut::new(&Calibration::default());
+        // a crop that leaves out the first 3 columns of the odd rows
+        let rows: Vec<(u16, u16)> = (0..h)
+            .map(|y| (if y % 2 == 1 { 3 } else { 0 }, w as u16))
+            .collect();
+        let mut x = 99u64;
+        let mut next = |n: usize| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n as u64) as usize
+        };
+        // how many rects each call gets, from a second sequence
+        let mut x_count = 7u64;
+        let seed_count = |c: &mut u64| {
+            *c = c
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (*c >> 33) as usize
+        };
+        for _ in 0..50 {
+            let mut rects = |n: usize| -> Vec<(usize, usize, usize, usize)> {
+                (0..n)
+                    .map(|_| {
+                        let (x0, y0) = (next(w + 10), next(h + 10));
+                        (x0, y0, x0 + next(40), y0 + next(30))
+                    })
+                    .collect()
+            };
+            let (n1, n2) = (
+                1 + (seed_count(&mut x_count) % 6),
+                seed_count(&mut x_count) % 6,
+            );
+            let first = rects(n1);
+            let more = rects(n2);
+            let mut sg = Segmenter::new();
+            sg.fine(&rgb, w, h, &rows, &first, &lut, Smoothing::Binomial3x3);
+            sg.extend(&rgb, w, h, &rows, &more, &lut, Smoothing::Binomial3x3);
+            let mut want = 0;
+            for y in 0..h {
+                for x in rows[y].0 as usize..w {
+                    let inside = first.iter().chain(&more).any(|&(x0, y0, x1, y1)| {
+                        x0 < w
+                            && y0 < h
+                            && x / 2 >= x0 / 2
+                            && x / 2 <= x1.min(w - 1) / 2
+                            && y / 2 >= y0 / 2
+                            && y / 2 <= y1.min(h - 1) / 2
+                    });
+                    want += inside as usize;
+                }
+            }
+            assert_eq!(sg.fine_pixels(), want, "{first:?} then {more:?}");
+            // runs stay in row order, then x order, as union-find needs
+            let r = sg.runs();
+            assert!(r.windows(2).all(|p| (p[0].y, p[0].x1) <= (p[1].y, p[1].x0)));
         }
     }
 }
