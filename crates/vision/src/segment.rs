@@ -1157,8 +1157,8 @@ mod tests {
             sg.fine(&rgb, w, h, &rows, &first, &lut, Smoothing::Binomial3x3);
             sg.extend(&rgb, w, h, &rows, &more, &lut, Smoothing::Binomial3x3);
             let mut want = 0;
-            for y in 0..h {
-                for x in rows[y].0 as usize..w {
+            for (y, r) in rows.iter().enumerate() {
+                for x in r.0 as usize..w {
                     let inside = first.iter().chain(&more).any(|&(x0, y0, x1, y1)| {
                         x0 < w
                             && y0 < h
