@@ -49,9 +49,9 @@ pub struct DetectorParams {
     pub max_resegment: usize,
     /// Largest bounding-box side of a centre dot, marker or ball. Default 26.
     pub max_blob_side_px: f64,
-    /// Coarse-to-fine segmentation (default on): classify 2 x 2 blocks
-    /// first (with the table's 5-bit version: a colour in any class of its
-    /// bin is in), then
+    /// Coarse-to-fine segmentation (default on): classify 2 x 4 cells
+    /// first (with the table's 5-bit version: a bin has the classes of most
+    /// of its finer bins), then
     /// classify at full resolution only around team-colour and red blobs
     /// (the windows their plate and ball rules look at). Off: one
     /// full-resolution pass over the whole crop. Both give the same blobs

@@ -162,15 +162,17 @@ impl Segmenter {
         true
     }
 
-    /// Coarse pass of coarse-to-fine segmentation: for every 2 x 2 block
-    /// inside `rows`, the average of its left two pixels (one above the
-    /// other, so the two fields of an interlaced frame are mixed) is
-    /// classified with `lut`'s coarse table (a superset of its classes), and the blobs of that half-resolution image go to
-    /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a
-    /// block's sample is at `(2X, 2Y + 0.5)`, its area 4 pixels). A quarter
-    /// of the table lookups of a full pass; the point is to find where the
-    /// full-resolution pass is needed. Blobs smaller than `min_area`
-    /// (full-resolution pixels) are left out.
+    /// Coarse pass of coarse-to-fine segmentation: for every cell of
+    /// `CELL_W x CELL_H` (2 x 4) pixels inside `rows`, the average of the
+    /// left pixels of its top two rows (one above the other, so the two
+    /// fields of an interlaced frame are mixed) is classified with `lut`'s
+    /// coarse table (each bin has the classes of most of its finer bins),
+    /// and the blobs of that image of cells go to
+    /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a cell's
+    /// sample is at `(2X, 4Y + 0.5)`, its area 8 pixels). An eighth of the
+    /// table lookups of a full pass, half the frame's rows read; the point
+    /// is to find where the full-resolution pass is needed. Blobs smaller
+    /// than `min_area` (full-resolution pixels) are left out.
     pub fn coarse(
         &mut self,
         rgb: &[u8],

@@ -1,4 +1,4 @@
-//! Coarse-to-fine segmentation (classify 2 x 2 averages first, then full
+//! Coarse-to-fine segmentation (classify 2 x 4 cells first, then full
 //! resolution only around team-colour and red blobs) must give the same
 //! detections as one full-resolution pass over the whole crop: on every
 //! labelled real frame, with thresholds from one or two clicks per colour
