@@ -372,26 +372,21 @@ impl Detector {
             let lut = self.lighting.lut(&self.lut, gains);
             let check_side = (p.max_blob_side_px * s).ceil() as u32;
             // the smallest coarse blob `windows` looks at
-            let m = CoarseMinimums::new(p, s2);
-            let coarse_min = m.team.min(m.marker).min(m.red).floor().max(1.0) as u32;
+            let min = CoarseMinimums::new(p, s2);
+            let coarse_min = min.team.min(min.marker).min(min.red).floor().max(1.0) as u32;
             self.seg
                 .coarse(frame.data(), w, h, &fg.rows, lut, coarse_min);
-            windows(&self.seg.coarse_blobs, (w, h), p, s, &mut self.rects);
+            windows(&self.seg.coarse_blobs, (w, h), &min, p, s, &mut self.rects);
             let (rows, data) = (&fg.rows, frame.data());
             self.seg
                 .fine(data, w, h, rows, &self.rects, lut, p.smoothing);
             // then red blobs the region cut, grown to the most a blob of
             // ball size could need (one still cut is larger)
+            let red_blobs = |seg: &mut Segmenter, red: &mut Vec<Blob>| {
+                seg.region_colour_blobs(ColourName::Red, w, h, rows, min_area, check_side, red)
+            };
             let mut red = std::mem::take(&mut self.red);
-            self.seg.region_colour_blobs(
-                ColourName::Red,
-                w,
-                h,
-                rows,
-                min_area,
-                check_side,
-                &mut red,
-            );
+            red_blobs(&mut self.seg, &mut red);
             let first = self.rects.len();
             let cs = check_side as usize;
             for b in red.iter().filter(|b| b.clipped) {
@@ -409,15 +404,7 @@ impl Detector {
             if self.rects.len() > first {
                 self.seg
                     .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
-                self.seg.region_colour_blobs(
-                    ColourName::Red,
-                    w,
-                    h,
-                    rows,
-                    min_area,
-                    check_side,
-                    &mut red,
-                );
+                red_blobs(&mut self.seg, &mut red);
             }
             // then the reach of the ball's rules around the red blobs
             // that can be the ball
@@ -426,8 +413,7 @@ impl Detector {
             self.red = red;
             self.seg
                 .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
-            self.seg
-                .region_blobs(w, h, rows, min_area, check_side, u8::MAX);
+            self.seg.region_blobs(w, h, rows, min_area, check_side);
         } else {
             self.seg.segment(
                 frame.data(),
@@ -490,6 +476,7 @@ impl CoarseMinimums {
 fn windows(
     coarse: &[Vec<Blob>; 5],
     (width, height): (usize, usize),
+    min: &CoarseMinimums,
     p: &DetectorParams,
     s: f64,
     out: &mut Vec<(usize, usize, usize, usize)>,
@@ -507,7 +494,6 @@ fn windows(
             (y1 + r).max(0.0) as usize,
         ));
     };
-    let min = CoarseMinimums::new(p, s2);
     // markers by x, so that those near a blob are a slice
     let mut markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
         .iter()

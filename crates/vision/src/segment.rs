@@ -327,9 +327,7 @@ impl Segmenter {
     /// bounding box, one pixel larger, leaves the region (within `rows`)
     /// may be part of a larger one cut by the region: it is marked
     /// [`Blob::clipped`] (checked for blobs at most `check_side` pixels a
-    /// side; larger ones are never a dot or a ball anyway). Only the
-    /// colours whose bits are in `wanted` are found (the others' lists are
-    /// left empty).
+    /// side; larger ones are never a dot or a ball anyway).
     pub fn region_blobs(
         &mut self,
         width: usize,
@@ -337,16 +335,11 @@ impl Segmenter {
         rows: &[(u16, u16)],
         min_area: u32,
         check_side: u32,
-        wanted: u8,
     ) {
-        split_runs(&self.runs, &mut self.crun, wanted);
+        split_runs(&self.runs, &mut self.crun, u8::MAX);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
-            if wanted & colour_bit(c) != 0 {
-                self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
-            } else {
-                out.clear();
-            }
+            self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
             self.blobs[i] = out;
         }
     }
