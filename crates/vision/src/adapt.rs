@@ -384,6 +384,34 @@ impl Lighting {
         }
     }
 
+    /// The table [`Lighting::lut`] chose for this frame (for `base`'s
+    /// thresholds) and the [`Lighting::calibration`] that goes with it, at
+    /// once, for the stages after segmentation. Call after
+    /// [`Lighting::lut`].
+    pub fn tables<'a>(
+        &'a mut self,
+        base: &'a ColourLut,
+        cal: &'a Calibration,
+    ) -> (&'a ColourLut, &'a Calibration) {
+        // brings `adapted` up to date for `cal`
+        let _ = self.calibration(cal);
+        let this: &'a Lighting = self;
+        if this.reference.is_none() || this.current == [0; 3] {
+            return (base, cal);
+        }
+        let ranges = *base.ranges();
+        let lut = this
+            .cache
+            .iter()
+            .find(|c| c.key == this.current && c.ranges == ranges)
+            .map_or(base, |c| &c.lut);
+        let cal = match &this.adapted {
+            Some((k, a)) if *k == this.current => a,
+            _ => cal,
+        };
+        (lut, cal)
+    }
+
     /// The table to classify this frame with: `base` (the thresholds' own
     /// table) inside the dead band, else the compensated table of `base`'s
     /// thresholds for the quantised `gains`, built once and cached. Calling

@@ -107,7 +107,28 @@ pub struct ColourLut {
     /// the classes of most of its 2 x 2 x 2 bins of `table`, for the coarse
     /// pass of coarse-to-fine segmentation.
     coarse: Box<[u8; COARSE_SIZE]>,
+    /// Per bin of `table`, the bins' stricter marker levels
+    /// ([`reseg_levels`]) for re-segmenting merged dots: bit `k` level
+    /// `k + 1` of pink, bit `4 + k` that of green. 256 KiB.
+    levels: Box<[u8; LUT_SIZE]>,
     ranges: [HsvRange; 5],
+}
+
+/// Stricter thresholds a marker colour is tried at when its dots have
+/// merged in a plate's window.
+pub const RESEG_LEVELS: usize = 4;
+
+/// The [`RESEG_LEVELS`] stricter ranges of a marker colour's `base`: level
+/// `k` (1 to 4) raises its S and V minimums by `k` fifths and tenths of
+/// their room below 255. Each level lies inside the one before it.
+pub fn reseg_levels(base: HsvRange) -> [HsvRange; RESEG_LEVELS] {
+    std::array::from_fn(|i| {
+        let k = i as u16 + 1;
+        let mut r = base;
+        r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
+        r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
+        r
+    })
 }
 
 impl std::fmt::Debug for ColourLut {
@@ -143,10 +164,17 @@ impl ColourLut {
     /// white line must stay grey, not turn cyan). Gains of exactly 1 give
     /// the table of [`ColourLut::from_ranges`].
     pub fn compensated(ranges: [HsvRange; 5], gains: [f64; 3]) -> Self {
-        let mut table: Box<[u8; LUT_SIZE]> = vec![0u8; LUT_SIZE]
-            .into_boxed_slice()
-            .try_into()
-            .expect("LUT_SIZE entries");
+        let zeroed = || -> Box<[u8; LUT_SIZE]> {
+            vec![0u8; LUT_SIZE]
+                .into_boxed_slice()
+                .try_into()
+                .expect("LUT_SIZE entries")
+        };
+        let (mut table, mut level_table) = (zeroed(), zeroed());
+        let marker_levels = [ColourName::Pink, ColourName::Green].map(|c| {
+            let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
+            (colour_bit(c), reseg_levels(ranges[i]))
+        });
         let half = (1u32 << SHIFT) / 2;
         let levels = 1usize << LUT_BITS;
         let top = levels - 1;
@@ -181,7 +209,19 @@ impl ColourLut {
                             mask |= colour_bit(*c);
                         }
                     }
-                    table[(ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi] = mask;
+                    let at = (ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi;
+                    table[at] = mask;
+                    // a level is inside its colour's range: only bins of
+                    // the colour can have one
+                    let mut lv = 0u8;
+                    for (j, (bit, levels)) in marker_levels.iter().enumerate() {
+                        if mask & bit != 0 {
+                            for (k, l) in levels.iter().enumerate() {
+                                lv |= (l.contains(h, s, v) as u8) << (4 * j + k);
+                            }
+                        }
+                    }
+                    level_table[at] = lv;
                 }
             }
         }
@@ -189,6 +229,7 @@ impl ColourLut {
         ColourLut {
             table,
             coarse,
+            levels: level_table,
             ranges,
         }
     }
@@ -212,6 +253,15 @@ impl ColourLut {
     pub fn classify_bins(&self, r: u8, g: u8, b: u8) -> u8 {
         let i = ((r as usize) << (2 * LUT_BITS)) | ((g as usize) << LUT_BITS) | b as usize;
         self.table[i & (LUT_SIZE - 1)]
+    }
+
+    /// The stricter marker levels of a colour given by its table bins
+    /// (see [`ColourLut::classify_bins`]): bit `k` for pink's level
+    /// `k + 1`, bit `4 + k` for green's ([`reseg_levels`]).
+    #[inline(always)]
+    pub fn levels_bins(&self, r: u8, g: u8, b: u8) -> u8 {
+        let i = ((r as usize) << (2 * LUT_BITS)) | ((g as usize) << LUT_BITS) | b as usize;
+        self.levels[i & (LUT_SIZE - 1)]
     }
 
     /// Class mask of one pixel.
@@ -310,5 +360,45 @@ mod tests {
         );
         let lut = ColourLut::new(&cal);
         assert_eq!(lut.classify(20, 60, 220), colour_bit(ColourName::Blue));
+    }
+
+    #[test]
+    fn level_bits_are_the_stricter_ranges_of_each_bin() {
+        let cal = Calibration::default();
+        let ranges = ColourName::ALL.map(|c| cal.colour(c));
+        let lut = ColourLut::from_ranges(ranges);
+        let half = 1u8 << (SHIFT - 1);
+        let mut seen = [[0usize; RESEG_LEVELS]; 2];
+        for (j, c) in [ColourName::Pink, ColourName::Green]
+            .into_iter()
+            .enumerate()
+        {
+            let levels = reseg_levels(cal.colour(c));
+            for at in 0..LUT_SIZE {
+                let bin = |k: u32| ((at >> (k * LUT_BITS)) & ((1 << LUT_BITS) - 1)) as u8;
+                let (r, g, b) = (bin(2), bin(1), bin(0));
+                let [h, s, v] = rgb_to_hsv(r << SHIFT | half, g << SHIFT | half, b << SHIFT | half);
+                let lv = lut.levels_bins(r, g, b);
+                for (k, l) in levels.iter().enumerate() {
+                    let want = l.contains(h, s, v);
+                    assert_eq!(lv >> (4 * j + k) & 1 == 1, want, "{c:?} level {k} bin {at}");
+                    seen[j][k] += want as usize;
+                }
+            }
+        }
+        // every level is reached, and is smaller than the one before
+        for s in seen {
+            assert!(
+                s[RESEG_LEVELS - 1] > 0 && s.windows(2).all(|w| w[0] > w[1]),
+                "{s:?}"
+            );
+        }
+        // a compensated table's levels lie inside its classes
+        let dim = ColourLut::compensated(ranges, [0.6, 0.65, 0.7]);
+        for at in 0..LUT_SIZE {
+            let (m, lv) = (dim.table[at], dim.levels[at]);
+            assert!(lv & 0x0f == 0 || m & colour_bit(ColourName::Pink) != 0);
+            assert!(lv & 0xf0 == 0 || m & colour_bit(ColourName::Green) != 0);
+        }
     }
 }

@@ -209,6 +209,8 @@ pub(crate) struct Scene<'a> {
     pub blobs: &'a [Vec<Blob>; 5],
     pub params: &'a DetectorParams,
     pub cal: &'a Calibration,
+    /// The table the frame was classified with.
+    pub lut: &'a ColourLut,
     pub fg: &'a FrameGeometry,
     /// Linear scale of this frame against 640 x 480, and its square.
     pub s: f64,
@@ -425,11 +427,13 @@ impl Detector {
                 min_area,
             );
         }
+        let (lut, cal) = self.lighting.tables(&self.lut, &self.cal);
         let scene = Scene {
             frame,
             blobs: &self.seg.blobs,
             params: p,
-            cal: self.lighting.calibration(&self.cal),
+            cal,
+            lut,
             fg,
             s,
             s2,

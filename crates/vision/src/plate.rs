@@ -2,7 +2,7 @@
 //! around it is a robot; role, heading and a confidence from the dots.
 
 use crate::calibration::{ColourName, HsvRange};
-use crate::colour::hue_fraction;
+use crate::colour::{ColourLut, RESEG_LEVELS, SHIFT};
 use crate::detect::{Scene, angle_diff_deg, centroid, dist, screen_angle_deg, wrap_deg};
 use crate::frame::RgbFrame;
 use crate::segment::{Blob, MaskRegions};
@@ -49,7 +49,7 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
     let mut cands = Vec::new();
     let mut resegmented = 0usize;
     // re-segmentation scratch
-    let (mut win_rgb, mut masks) = (Vec::new(), Vec::new());
+    let (mut win_levels, mut masks) = (Vec::new(), Vec::new());
     let (mut regions, mut found) = (MaskRegions::default(), Vec::new());
     for team in Team::ALL {
         let colour = match team {
@@ -105,21 +105,13 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
                     }
                     if !have_rgb {
                         resegmented += 1;
-                        window_rgb(&scene.frame, win, &mut win_rgb);
+                        window_levels(&scene.frame, win, scene.lut, &mut win_levels);
                         have_rgb = true;
                     }
-                    // the stricter ranges, level k at bit k - 1: each
-                    // raises the S and V minimums by a further fifth and
-                    // tenth of their room below 255
-                    let base = scene.cal.colour(colour);
-                    let levels: [HsvRange; RESEG_LEVELS] = std::array::from_fn(|i| {
-                        let k = i as u16 + 1;
-                        let mut r = base;
-                        r.min[1] = r.min[1] + k * (255 - r.min[1].min(255)) / 5;
-                        r.min[2] = r.min[2] + k * (255 - r.min[2].min(255)) / 10;
-                        r
-                    });
-                    level_masks(&win_rgb, &levels, &mut masks);
+                    // this colour's levels, level k at bit k - 1
+                    let shift = if colour == ColourName::Pink { 0 } else { 4 };
+                    masks.clear();
+                    masks.extend(win_levels.iter().map(|m| (m >> shift) & 0x0f));
                     regions.encode(&masks, win.2 + 1 - win.0, win.0, win.1);
                     for k in 0..RESEG_LEVELS {
                         regions.blobs(1 << k, colour, &mut found);
@@ -437,75 +429,24 @@ fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool 
         && (b.y_min as usize) <= y1
 }
 
-/// Stricter thresholds tried when re-segmenting a plate's window.
-const RESEG_LEVELS: usize = 4;
-
-/// The 3 x 3 binomial-smoothed pixels of a small rectangle, row by row,
-/// for re-segmenting a plate's window at several thresholds.
-fn window_rgb(frame: &RgbFrame<'_>, win: (usize, usize, usize, usize), out: &mut Vec<[u8; 3]>) {
+/// Per pixel of a small inclusive rectangle, row by row, the stricter
+/// marker levels of its 3 x 3 binomial-smoothed colour
+/// ([`ColourLut::levels_bins`]; the bins the fine pass classifies), for
+/// re-segmenting a plate's window at several thresholds.
+fn window_levels(
+    frame: &RgbFrame<'_>,
+    win: (usize, usize, usize, usize),
+    lut: &ColourLut,
+    out: &mut Vec<u8>,
+) {
     out.clear();
     out.reserve((win.2 + 1 - win.0) * (win.3 + 1 - win.1));
     smoothed_rows(frame, win, |_, row| {
-        out.extend(row.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+        out.extend(
+            row.chunks_exact(3)
+                .map(|p| lut.levels_bins(p[0] >> SHIFT, p[1] >> SHIFT, p[2] >> SHIFT)),
+        );
     });
-}
-
-/// Per pixel of `rgb`, bit `k` set when the pixel's HSV is in `levels[k]`.
-/// The levels differ only in their S and V minimums, which do not fall
-/// from one level to the next. No division: a pixel's S is
-/// `floor((255 d + v / 2) / v)` (see `rgb_to_hsv`), so `S >= k` is
-/// `255 d + v / 2 >= k v`, and its hue is compared the same way
-/// ([`HueBounds`]).
-fn level_masks(rgb: &[[u8; 3]], levels: &[HsvRange; RESEG_LEVELS], out: &mut Vec<u8>) {
-    let hue = HueBounds::new(&levels[0]);
-    let (s_max, v_max) = (levels[0].max[1] as u32, levels[0].max[2] as u32);
-    let s_mins = levels.map(|l| l.min[1] as u32);
-    let v_mins = levels.map(|l| l.min[2] as u32);
-    out.clear();
-    // branch-free: on noisy windows every test is a coin toss
-    out.extend(rgb.iter().map(|&[r, g, b]| {
-        let v = r.max(g).max(b) as u32;
-        let d = v - r.min(g).min(b) as u32;
-        let n = 255 * d + v / 2;
-        // V and S within the first level's bounds (S <= s_max is
-        // n < (s_max + 1) v), and the hue
-        let ok = (v >= v_mins[0])
-            & (v <= v_max)
-            & (v > 0)
-            & (n >= s_mins[0] * v)
-            & (n < (s_max + 1) * v)
-            & hue.contains(r, g, b);
-        let levels = (0..RESEG_LEVELS).fold(0u8, |m, k| {
-            m | (((n >= s_mins[k] * v) & (v >= v_mins[k])) as u8) << k
-        });
-        levels & (ok as u8).wrapping_neg()
-    }));
-}
-
-/// A range's hue test ([`HsvRange::contains`]) on [`hue_fraction`]s.
-struct HueBounds {
-    /// The range goes through hue 0: `h >= lo || h <= hi`, else both.
-    wrap: bool,
-    lo: u32,
-    hi: u32,
-}
-
-impl HueBounds {
-    fn new(r: &HsvRange) -> Self {
-        let (min, max) = (r.min[0] as u32, r.max[0] as u32);
-        let wrap = max >= 180 || min > max;
-        let hi = if max >= 180 { max - 180 } else { max };
-        HueBounds { wrap, lo: min, hi }
-    }
-
-    fn contains(&self, r: u8, g: u8, b: u8) -> bool {
-        let (n, den) = hue_fraction(r, g, b);
-        // hue 0: a grey, or 180 wrapped (no branches: see level_masks)
-        let zero = (den == 0) | (n >= 180 * den);
-        let ge_lo = (zero & (self.lo == 0)) | (!zero & (n >= self.lo * den));
-        let le_hi = zero | (n < (self.hi + 1) * den);
-        (self.wrap & (ge_lo | le_hi)) | (!self.wrap & ge_lo & le_hi)
-    }
 }
 
 /// A dot's centre refined from the frame's pixels around its blob: a
@@ -726,7 +667,6 @@ fn smoothed_rows(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::colour::rgb_to_hsv;
 
     /// Pseudo-random bytes (a fixed xorshift sequence).
     fn bytes(n: usize, seed: u64) -> Vec<u8> {
@@ -774,98 +714,6 @@ mod tests {
                 }
             });
             assert_eq!(seen, (win.2 + 1 - win.0) * (win.3 + 1 - win.1));
-        }
-    }
-
-    #[test]
-    fn hue_bounds_equal_the_range_test_for_every_colour() {
-        let ranges = [
-            (140, 175),
-            (170, 8),
-            (0, 30),
-            (160, 195),
-            (0, 179),
-            (179, 0),
-            (90, 90),
-        ];
-        let tests: Vec<(HsvRange, HueBounds)> = ranges
-            .iter()
-            .map(|&(lo, hi)| {
-                let r = HsvRange {
-                    min: [lo, 0, 0],
-                    max: [hi, 255, 255],
-                };
-                (r, HueBounds::new(&r))
-            })
-            .collect();
-        for r in 0..=255u8 {
-            for g in 0..=255u8 {
-                for b in 0..=255u8 {
-                    let [h, s, v] = rgb_to_hsv(r, g, b);
-                    for (range, bounds) in &tests {
-                        assert_eq!(
-                            bounds.contains(r, g, b),
-                            range.contains(h, s, v),
-                            "{range:?} at {r} {g} {b} (hue {h})"
-                        );
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn level_masks_equal_the_ranges_for_every_level() {
-        // ranges of every kind: plain, through hue 0, tight S/V maximums
-        let bases = [
-            HsvRange {
-                min: [140, 60, 80],
-                max: [175, 255, 255],
-            },
-            HsvRange {
-                min: [170, 40, 50],
-                max: [8, 250, 240],
-            },
-            HsvRange {
-                min: [40, 90, 30],
-                max: [80, 200, 220],
-            },
-            HsvRange {
-                min: [0, 20, 10],
-                max: [30, 255, 255],
-            },
-            HsvRange {
-                min: [160, 30, 40],
-                max: [195, 255, 255],
-            },
-            HsvRange {
-                min: [0, 0, 0],
-                max: [179, 255, 255],
-            },
-        ];
-        let rgb: Vec<[u8; 3]> = bytes(60_000 * 3, 11)
-            .chunks_exact(3)
-            .map(|c| [c[0], c[1], c[2]])
-            .collect();
-        let mut out = Vec::new();
-        for base in bases {
-            let levels: [HsvRange; RESEG_LEVELS] = std::array::from_fn(|i| {
-                let k = i as u16 + 1;
-                let mut r = base;
-                r.min[1] += k * (255 - r.min[1]) / 5;
-                r.min[2] += k * (255 - r.min[2]) / 10;
-                r
-            });
-            level_masks(&rgb, &levels, &mut out);
-            let mut set = 0;
-            for (p, &m) in rgb.iter().zip(&out) {
-                let [h, s, v] = rgb_to_hsv(p[0], p[1], p[2]);
-                for (k, l) in levels.iter().enumerate() {
-                    assert_eq!(m >> k & 1 == 1, l.contains(h, s, v), "{p:?} level {k}");
-                }
-                set += (m != 0) as usize;
-            }
-            assert!(set > 100, "the test colours reach the ranges: {set}");
         }
     }
 }
