@@ -498,18 +498,20 @@ fn windows(
             (y1 + r).max(0.0) as usize,
         ));
     };
-    // markers by x, so that those near a blob are a slice
-    let mut markers: Vec<&Blob> = coarse[ColourName::Pink as usize]
-        .iter()
-        .chain(&coarse[ColourName::Green as usize])
-        .filter(|m| (m.area as f64) >= min.marker)
-        .collect();
-    markers.sort_unstable_by(|a, b| a.cx.total_cmp(&b.cx));
-    let within_x = |x0: f64, x1: f64| {
-        let a = markers.partition_point(|m| m.cx < x0);
-        let b = markers.partition_point(|m| m.cx <= x1);
-        &markers[a..b.max(a)]
+    // marker blobs by x, so that those near a blob are a slice: markers
+    // (the marker size or more) and specks (one or two coarse cells)
+    let by_x = |keep: &dyn Fn(&Blob) -> bool| {
+        let mut v: Vec<&Blob> = coarse[ColourName::Pink as usize]
+            .iter()
+            .chain(&coarse[ColourName::Green as usize])
+            .filter(|m| keep(m))
+            .collect();
+        v.sort_unstable_by(|a, b| a.cx.total_cmp(&b.cx));
+        v
     };
+    let markers = by_x(&|m| m.area as f64 >= min.marker);
+    let specks = by_x(&|m| (m.area as f64) < min.marker);
+    let within_x = |x0: f64, x1: f64| in_x(&markers, x0, x1);
     // 8 x 8 px cells within the marker search reach of some marker: a
     // team-colour blob elsewhere (most, on a noisy frame) is passed over
     // at once
@@ -546,18 +548,21 @@ fn windows(
             if !big {
                 // a plate needs two marker dots at least (or one blob of
                 // two merged ones) within 1.9 spacings of its centre
-                let (mut n, mut area) = (0, 0.0);
-                for m in within_x(b.cx - half - 2.0, b.cx + half + 2.0) {
+                let near = |m: &&&Blob| {
                     let (dx, dy) = (m.cx - b.cx, m.cy - b.cy);
-                    if dx.abs() <= half + 2.0
+                    dx.abs() <= half + 2.0
                         && dy.abs() <= half + 2.0
                         && dx * dx + dy * dy <= (1.9 * dd + 3.0).powi(2)
-                    {
-                        n += 1;
-                        area += m.area as f64;
-                    }
-                }
-                if n >= 2 || area >= merged_pair {
+                };
+                let (x0, x1) = (b.cx - half - 2.0, b.cx + half + 2.0);
+                let (n, area) = within_x(x0, x1)
+                    .iter()
+                    .filter(near)
+                    .fold((0, 0.0), |(n, a), m| (n + 1, a + m.area as f64));
+                // or one, with two marker specks: in dim light a plate's
+                // smaller dots can fall below the coarse marker size
+                let with_specks = n == 1 && in_x(&specks, x0, x1).iter().filter(near).count() >= 2;
+                if n >= 2 || area >= merged_pair || with_specks {
                     push(b.cx, b.cy, b.cx, b.cy, team_reach);
                 }
             } else {
@@ -618,6 +623,14 @@ fn windows(
             BALL_MARGIN_PX * s,
         );
     }
+}
+
+/// The blobs of `list` (sorted by centroid x) whose centroid x is in
+/// `[x0, x1]`.
+fn in_x<'l, 'b>(list: &'l [&'b Blob], x0: f64, x1: f64) -> &'l [&'b Blob] {
+    let a = list.partition_point(|m| m.cx < x0);
+    let b = list.partition_point(|m| m.cx <= x1);
+    &list[a..b.max(a)]
 }
 
 /// Margin around a coarse red blob's box classified at full resolution

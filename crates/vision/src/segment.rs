@@ -66,6 +66,9 @@ impl Blob {
 pub struct Segmenter {
     vert: Vec<u16>,
     row_rgb: Vec<u8>,
+    /// The coarse pass: each byte of a row pair's mean with the one a
+    /// pixel to its right.
+    row_pair: Vec<u8>,
     row_cls: Vec<u8>,
     runs: Vec<Run>,
     /// Runs split by class bit (see [`split_runs`]).
@@ -164,12 +167,13 @@ impl Segmenter {
 
     /// Coarse pass of coarse-to-fine segmentation: for every cell of
     /// `CELL_W x CELL_H` (2 x 4) pixels inside `rows`, the average of the
-    /// left pixels of its top two rows (one above the other, so the two
-    /// fields of an interlaced frame are mixed) is classified with `lut`'s
+    /// 2 x 2 pixels at its top (two rows, so the two fields of an
+    /// interlaced frame are mixed; two columns, which halves the noise of
+    /// a single pixel) is classified with `lut`'s
     /// coarse table (each bin has the classes of most of its finer bins),
     /// and the blobs of that image of cells go to
     /// [`Segmenter::coarse_blobs`], in full-resolution coordinates (a cell's
-    /// sample is at `(2X, 4Y + 0.5)`, its area 8 pixels). An eighth of the
+    /// sample is at `(2X + 0.5, 4Y + 0.5)`, its area 8 pixels). An eighth of the
     /// table lookups of a full pass, half the frame's rows read; the point
     /// is to find where the full-resolution pass is needed. Blobs smaller
     /// than `min_area` (full-resolution pixels) are left out.
@@ -193,6 +197,7 @@ impl Segmenter {
         let stride = width * 3;
         self.row_cls.resize(cw + 8, 0);
         self.row_rgb.resize(stride, 0);
+        self.row_pair.resize(stride, 0);
         for cy in 0..ch.min(rows.len() / CELL_H) {
             // the crop of the cell's rows
             let (xs, xe) = rows[CELL_H * cy..CELL_H * (cy + 1)]
@@ -209,16 +214,21 @@ impl Segmenter {
             let (a, b) = (cxs * 3 * CELL_W, cxe * 3 * CELL_W);
             let up = &rgb[CELL_H * cy * stride..][a..b];
             let down = &rgb[(CELL_H * cy + 1) * stride..][a..b];
-            // the cell's top two rows averaged (vectorised), then its
-            // left pixel
+            // per byte, the mean of the two rows, then of that and the
+            // pixel to its right (both vectorised): a cell's left pixel
+            // then holds the mean of its top-left 2 x 2 pixels
             let avg = &mut self.row_rgb[a..b];
             for ((o, &u), &d) in avg.iter_mut().zip(up).zip(down) {
                 *o = ((u as u16 + d as u16 + 1) >> 1) as u8;
             }
+            let (avg, pair) = (&self.row_rgb[a..b], &mut self.row_pair[a..b - 3]);
+            for ((o, &l), &r) in pair.iter_mut().zip(avg).zip(&avg[3..]) {
+                *o = ((l as u16 + r as u16 + 1) >> 1) as u8;
+            }
             let cls = &mut self.row_cls[cxs..cxe];
             for (c, q) in cls
                 .iter_mut()
-                .zip(self.row_rgb[a..b].chunks_exact(3 * CELL_W))
+                .zip(self.row_pair[a..b].chunks_exact(3 * CELL_W))
             {
                 *c = lut.classify_coarse(q[0], q[1], q[2]);
             }
@@ -241,8 +251,8 @@ impl Segmenter {
             let (w16, h16) = (CELL_W as u16, CELL_H as u16);
             for b in out.iter_mut() {
                 b.area *= cell;
-                // the sample of a cell is at (CELL_W X, CELL_H Y + 0.5)
-                b.cx *= fw;
+                // the sample of a cell is at (CELL_W X + 0.5, CELL_H Y + 0.5)
+                b.cx = fw * b.cx + 0.5;
                 b.cy = fh * b.cy + 0.5;
                 b.x_min *= w16;
                 b.y_min *= h16;
@@ -855,8 +865,8 @@ impl MaskRegions {
     }
 }
 
-/// Coarse cells of coarse-to-fine segmentation, pixels: each is sampled at
-/// its left column, its top two rows averaged.
+/// Coarse cells of coarse-to-fine segmentation, pixels: each is sampled as
+/// the mean of its top 2 x 2 pixels.
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
