@@ -530,9 +530,10 @@ fn windows(
         let (x, y) = (b.cx.max(0.0) as usize / G, b.cy.max(0.0) as usize / G);
         near_marker[y.min(gh - 1) * gw + x.min(gw - 1)]
     };
-    // whole dots (up to about 8 px from their centroid at 640 x 480)
-    // around every centroid the plate rules look at (half + 2)
-    let dot_r = 8.0 * s;
+    // whole dots around every centroid the plate rules look at (half +
+    // 2): a dot is 8 to 12 px across at 640 x 480 (REFERENCE.md), so up to
+    // 6 px from its centroid, and a pixel more for blur
+    let dot_r = 7.0 * s;
     let team_reach = half + 2.0 + dot_r;
     // one coarse marker blob this large is two dots merged
     let merged_pair = 70.0 * s2;
