@@ -46,11 +46,20 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
         .collect();
     let half = scene.half();
     let dd = scene.dd();
-    let mut cands = Vec::new();
+    let heading_offset = scene.cal.plate.heading_offset_deg;
+    let markers = [(ColourName::Pink, &pinks), (ColourName::Green, &greens)];
+    // every team-colour blob of centre size on the pitch, with the
+    // candidate its dots give and, when that is weak, the marker colours
+    // whose dots may have merged in its window
+    struct Entry<'b> {
+        team: Team,
+        centre: &'b Blob,
+        best: Option<PlateCandidate>,
+        win: (usize, usize, usize, usize),
+        merged: [bool; 2],
+    }
+    let mut entries = Vec::new();
     let mut resegmented = 0usize;
-    // re-segmentation scratch
-    let (mut win_levels, mut masks) = (Vec::new(), Vec::new());
-    let (mut regions, mut found) = (MaskRegions::default(), Vec::new());
     for team in Team::ALL {
         let colour = match team {
             Team::Yellow => ColourName::Yellow,
@@ -65,17 +74,9 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
             if !fg.on_pitch(cc) {
                 continue;
             }
-            let base = identify(
-                team,
-                c,
-                &pinks,
-                &greens,
-                half,
-                dd,
-                s2,
-                scene.cal.plate.heading_offset_deg,
-            );
-            let mut best = base;
+            let best = identify(team, c, &pinks, &greens, half, dd, s2, heading_offset);
+            let win = window_rect(cc, half + 2.0, w, h);
+            let mut merged = [false; 2];
             // a window with no dot at all is not a plate to rescue
             let some_dot = pinks
                 .iter()
@@ -87,73 +88,110 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
                 && best.as_ref().is_none_or(|b| b.confidence < 0.5)
             {
                 // marker dots merged into one large blob (blur, a white
-                // line under the plate, the plate itself): split them
-                // with stricter thresholds inside the window
-                let win = window_rect(cc, half + 2.0, w, h);
-                let mut have_rgb = false;
-                for (colour, list) in [(ColourName::Pink, &pinks), (ColourName::Green, &greens)] {
-                    let big = scene.col(colour).iter().any(|b| {
-                        !scene.sized(b, p.marker_area)
-                            && b.area as f64 > p.marker_area.1 * s2 * 0.5
-                            && intersects(b, win)
-                    }) || scene.col(colour).iter().any(|b| {
-                        (b.width() as f64 > max_side || b.height() as f64 > max_side)
-                            && intersects(b, win)
+                // line under the plate, the plate itself)
+                for (m, (colour, _)) in merged.iter_mut().zip(markers) {
+                    *m = scene.col(colour).iter().any(|b| {
+                        intersects(b, win)
+                            && ((!scene.sized(b, p.marker_area)
+                                && b.area as f64 > p.marker_area.1 * s2 * 0.5)
+                                || b.width() as f64 > max_side
+                                || b.height() as f64 > max_side)
                     });
-                    if !big {
+                }
+                resegmented += merged.contains(&true) as usize;
+            }
+            entries.push(Entry {
+                team,
+                centre: c,
+                best,
+                win,
+                merged,
+            });
+        }
+    }
+    // merged dots are split with stricter thresholds inside the windows:
+    // once per group of overlapping windows (the centre dot often shows
+    // as two blobs side by side, one of each team colour), over the
+    // group's bounding box, at each level
+    let mut found = Vec::new();
+    let (mut win_levels, mut masks, mut regions) = (Vec::new(), Vec::new(), MaskRegions::default());
+    for (j, (colour, list)) in markers.into_iter().enumerate() {
+        let wanted: Vec<usize> = (0..entries.len())
+            .filter(|&i| entries[i].merged[j])
+            .collect();
+        // (bounding box, entries)
+        let mut groups: Vec<(Rect, Vec<usize>)> = Vec::new();
+        for &i in &wanted {
+            let win = entries[i].win;
+            match groups.iter_mut().find(|(r, _)| overlap(*r, win)) {
+                Some((r, members)) => {
+                    *r = (
+                        r.0.min(win.0),
+                        r.1.min(win.1),
+                        r.2.max(win.2),
+                        r.3.max(win.3),
+                    );
+                    members.push(i);
+                }
+                None => groups.push((win, vec![i])),
+            }
+        }
+        for (rect, members) in groups {
+            window_levels(&scene.frame, rect, scene.lut, &mut win_levels);
+            // this colour's levels, level k at bit k - 1
+            let shift = if colour == ColourName::Pink { 0 } else { 4 };
+            masks.clear();
+            masks.extend(win_levels.iter().map(|m| (m >> shift) & 0x0f));
+            regions.encode(&masks, rect.2 + 1 - rect.0, rect.0, rect.1);
+            // per level, the dots: those found in the rectangle, the
+            // others outside it
+            let levels: Vec<Vec<Blob>> = (0..RESEG_LEVELS)
+                .map(|k| {
+                    regions.blobs(1 << k, colour, &mut found);
+                    found
+                        .iter()
+                        .copied()
+                        .filter(|b| scene.sized(b, p.marker_area))
+                        .chain(list.iter().copied().filter(|b| !intersects(b, rect)))
+                        .collect()
+                })
+                .collect();
+            for i in members {
+                let e = &mut entries[i];
+                for local in &levels {
+                    let (pk, gr) = match colour {
+                        ColourName::Pink => (local, &greens),
+                        _ => (&pinks, local),
+                    };
+                    let Some(mut cand) =
+                        identify(e.team, e.centre, pk, gr, half, dd, s2, heading_offset)
+                    else {
                         continue;
+                    };
+                    // less certain than dots found directly
+                    cand.confidence *= 0.85;
+                    let good = cand.confidence >= 0.6;
+                    if e.best
+                        .as_ref()
+                        .is_none_or(|b| cand.confidence > b.confidence)
+                    {
+                        e.best = Some(cand);
                     }
-                    if !have_rgb {
-                        resegmented += 1;
-                        window_levels(&scene.frame, win, scene.lut, &mut win_levels);
-                        have_rgb = true;
-                    }
-                    // this colour's levels, level k at bit k - 1
-                    let shift = if colour == ColourName::Pink { 0 } else { 4 };
-                    masks.clear();
-                    masks.extend(win_levels.iter().map(|m| (m >> shift) & 0x0f));
-                    regions.encode(&masks, win.2 + 1 - win.0, win.0, win.1);
-                    for k in 0..RESEG_LEVELS {
-                        regions.blobs(1 << k, colour, &mut found);
-                        let local: Vec<Blob> = found
-                            .iter()
-                            .copied()
-                            .filter(|b| scene.sized(b, p.marker_area))
-                            .chain(list.iter().copied().filter(|b| !intersects(b, win)))
-                            .collect();
-                        let (pk, gr) = match colour {
-                            ColourName::Pink => (&local, &greens),
-                            _ => (&pinks, &local),
-                        };
-                        if let Some(mut cand) = identify(
-                            team,
-                            c,
-                            pk,
-                            gr,
-                            half,
-                            dd,
-                            s2,
-                            scene.cal.plate.heading_offset_deg,
-                        ) {
-                            // less certain than dots found directly
-                            cand.confidence *= 0.85;
-                            let good = cand.confidence >= 0.6;
-                            if best.as_ref().is_none_or(|b| cand.confidence > b.confidence) {
-                                best = Some(cand);
-                            }
-                            if good {
-                                break;
-                            }
-                        }
+                    if good {
+                        break;
                     }
                 }
             }
-            if let Some(mut cand) = best {
-                cand.confidence *= clutter_factor(&cand, blobs, half, s2);
-                cands.push(cand);
-            }
         }
     }
+    let mut cands: Vec<PlateCandidate> = entries
+        .into_iter()
+        .filter_map(|e| e.best)
+        .map(|mut cand| {
+            cand.confidence *= clutter_factor(&cand, blobs, half, s2);
+            cand
+        })
+        .collect();
     cands.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
     cands
 }
@@ -420,6 +458,14 @@ fn window_rect(c: [f64; 2], half: f64, w: usize, h: usize) -> (usize, usize, usi
     let x1 = ((c[0] + half).ceil().max(0.0) as usize).min(w - 1);
     let y1 = ((c[1] + half).ceil().max(0.0) as usize).min(h - 1);
     (x0, y0, x1, y1)
+}
+
+/// An inclusive pixel rectangle `(x0, y0, x1, y1)`.
+type Rect = (usize, usize, usize, usize);
+
+/// Do two rectangles share a pixel?
+fn overlap(a: Rect, b: Rect) -> bool {
+    a.0 <= b.2 && b.0 <= a.2 && a.1 <= b.3 && b.1 <= a.3
 }
 
 fn intersects(b: &Blob, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> bool {
