@@ -14,7 +14,7 @@
 //! base table while every gain is within the [`DEAD_BAND`]. Gains are
 //! quantised in steps of [`STEP`] (in log space) with hysteresis, and the
 //! tables of the last [`MAX_CACHED`] steps are kept, so a steady light never
-//! rebuilds a table (a build costs about a millisecond).
+//! rebuilds a table (a build costs about 4 ms on the project machine).
 //!
 //! What the real 2016 frames show (clicked dot pixels, frames scaled by a
 //! factor): darkened to 0.55 or 0.7, hue moves by at most 1 OpenCV unit and
