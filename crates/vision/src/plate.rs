@@ -55,8 +55,9 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
         team: Team,
         centre: &'b Blob,
         best: Option<PlateCandidate>,
-        win: (usize, usize, usize, usize),
-        merged: [bool; 2],
+        /// Per marker colour, the part of the window its merged blobs
+        /// cover (their boxes, a pixel larger), to re-segment.
+        merged: [Option<Rect>; 2],
     }
     let mut entries = Vec::new();
     let mut resegmented = 0usize;
@@ -76,7 +77,7 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
             }
             let best = identify(team, c, &pinks, &greens, half, dd, s2, heading_offset);
             let win = window_rect(cc, half + 2.0, w, h);
-            let mut merged = [false; 2];
+            let mut merged = [None; 2];
             // a window with no dot at all is not a plate to rescue
             let some_dot = pinks
                 .iter()
@@ -90,50 +91,53 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
                 // marker dots merged into one large blob (blur, a white
                 // line under the plate, the plate itself)
                 for (m, (colour, _)) in merged.iter_mut().zip(markers) {
-                    *m = scene.col(colour).iter().any(|b| {
+                    for b in scene.col(colour).iter().filter(|b| {
                         intersects(b, win)
                             && ((!scene.sized(b, p.marker_area)
                                 && b.area as f64 > p.marker_area.1 * s2 * 0.5)
                                 || b.width() as f64 > max_side
                                 || b.height() as f64 > max_side)
-                    });
+                    }) {
+                        let r = (
+                            (b.x_min as usize).saturating_sub(1).max(win.0),
+                            (b.y_min as usize).saturating_sub(1).max(win.1),
+                            (b.x_max as usize + 1).min(win.2),
+                            (b.y_max as usize + 1).min(win.3),
+                        );
+                        *m = Some(m.map_or(r, |u| union(u, r)));
+                    }
                 }
-                resegmented += merged.contains(&true) as usize;
+                resegmented += merged.iter().any(Option::is_some) as usize;
             }
             entries.push(Entry {
                 team,
                 centre: c,
                 best,
-                win,
                 merged,
             });
         }
     }
-    // merged dots are split with stricter thresholds inside the windows:
-    // once per group of overlapping windows (the centre dot often shows
-    // as two blobs side by side, one of each team colour), over the
-    // group's bounding box, at each level
+    // merged dots are split with stricter thresholds where the merged
+    // blobs are (their boxes within the windows; the window's other dots
+    // keep their own blobs): once per group of overlapping parts (the
+    // centre dot often shows as two blobs side by side, one of each team
+    // colour, wanting the same split), over the group's bounding box, at
+    // each level
     let mut found = Vec::new();
     let (mut win_levels, mut masks, mut regions) = (Vec::new(), Vec::new(), MaskRegions::default());
     for (j, (colour, list)) in markers.into_iter().enumerate() {
-        let wanted: Vec<usize> = (0..entries.len())
-            .filter(|&i| entries[i].merged[j])
-            .collect();
         // (bounding box, entries)
         let mut groups: Vec<(Rect, Vec<usize>)> = Vec::new();
-        for &i in &wanted {
-            let win = entries[i].win;
-            match groups.iter_mut().find(|(r, _)| overlap(*r, win)) {
+        for (i, e) in entries.iter().enumerate() {
+            let Some(part) = e.merged[j] else {
+                continue;
+            };
+            match groups.iter_mut().find(|(r, _)| overlap(*r, part)) {
                 Some((r, members)) => {
-                    *r = (
-                        r.0.min(win.0),
-                        r.1.min(win.1),
-                        r.2.max(win.2),
-                        r.3.max(win.3),
-                    );
+                    *r = union(*r, part);
                     members.push(i);
                 }
-                None => groups.push((win, vec![i])),
+                None => groups.push((part, vec![i])),
             }
         }
         for (rect, members) in groups {
@@ -462,6 +466,11 @@ fn window_rect(c: [f64; 2], half: f64, w: usize, h: usize) -> (usize, usize, usi
 
 /// An inclusive pixel rectangle `(x0, y0, x1, y1)`.
 type Rect = (usize, usize, usize, usize);
+
+/// The bounding box of two rectangles.
+fn union(a: Rect, b: Rect) -> Rect {
+    (a.0.min(b.0), a.1.min(b.1), a.2.max(b.2), a.3.max(b.3))
+}
 
 /// Do two rectangles share a pixel?
 fn overlap(a: Rect, b: Rect) -> bool {
