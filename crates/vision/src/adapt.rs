@@ -384,6 +384,15 @@ impl Lighting {
         }
     }
 
+    /// Where the compensated table of `base`'s thresholds for step `key`
+    /// is in the cache.
+    fn cached(&self, key: [i16; 3], base: &ColourLut) -> Option<usize> {
+        let ranges = base.ranges();
+        self.cache
+            .iter()
+            .position(|c| c.key == key && c.ranges == *ranges)
+    }
+
     /// The table [`Lighting::lut`] chose for this frame (for `base`'s
     /// thresholds) and the [`Lighting::calibration`] that goes with it, at
     /// once, for the stages after segmentation. Call after
@@ -399,12 +408,9 @@ impl Lighting {
         if this.reference.is_none() || this.current == [0; 3] {
             return (base, cal);
         }
-        let ranges = *base.ranges();
         let lut = this
-            .cache
-            .iter()
-            .find(|c| c.key == this.current && c.ranges == ranges)
-            .map_or(base, |c| &c.lut);
+            .cached(this.current, base)
+            .map_or(base, |i| &this.cache[i].lut);
         let cal = match &this.adapted {
             Some((k, a)) if *k == this.current => a,
             _ => cal,
@@ -428,11 +434,7 @@ impl Lighting {
         self.tick += 1;
         let key = self.current;
         let ranges = *base.ranges();
-        let i = match self
-            .cache
-            .iter()
-            .position(|c| c.key == key && c.ranges == ranges)
-        {
+        let i = match self.cached(key, base) {
             Some(i) => i,
             None => {
                 if self.cache.len() >= MAX_CACHED {

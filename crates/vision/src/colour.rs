@@ -64,6 +64,12 @@ pub const fn colour_bit(c: ColourName) -> u8 {
 /// Bits kept per channel in the table index (64 levels: 4-wide bins).
 pub const LUT_BITS: u32 = 6;
 const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
+
+/// Table index of a colour given by its bins (each below `1 << LUT_BITS`).
+#[inline(always)]
+fn bin_index(r: usize, g: usize, b: usize) -> usize {
+    ((r << (2 * LUT_BITS)) | (g << LUT_BITS) | b) & (LUT_SIZE - 1)
+}
 /// Bits a channel value is shifted right by to give its table bin.
 pub const SHIFT: u32 = 8 - LUT_BITS;
 
@@ -79,7 +85,7 @@ fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_SIZE]> {
     for ri in 0..levels {
         for gi in 0..levels {
             for bi in 0..levels {
-                let m = table[(ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi];
+                let m = table[bin_index(ri, gi, bi)];
                 let c = &mut counts[((ri >> 1) << 10) | ((gi >> 1) << 5) | (bi >> 1)];
                 for (k, n) in c.iter_mut().enumerate() {
                     *n += (m >> k) & 1;
@@ -209,7 +215,7 @@ impl ColourLut {
                             mask |= colour_bit(*c);
                         }
                     }
-                    let at = (ri << (2 * LUT_BITS)) | (gi << LUT_BITS) | bi;
+                    let at = bin_index(ri, gi, bi);
                     table[at] = mask;
                     // a level is inside its colour's range: only bins of
                     // the colour can have one
@@ -251,8 +257,7 @@ impl ColourLut {
     /// value `>> SHIFT`, below `1 << LUT_BITS`).
     #[inline(always)]
     pub fn classify_bins(&self, r: u8, g: u8, b: u8) -> u8 {
-        let i = ((r as usize) << (2 * LUT_BITS)) | ((g as usize) << LUT_BITS) | b as usize;
-        self.table[i & (LUT_SIZE - 1)]
+        self.table[bin_index(r as usize, g as usize, b as usize)]
     }
 
     /// The stricter marker levels of a colour given by its table bins
@@ -260,17 +265,14 @@ impl ColourLut {
     /// `k + 1`, bit `4 + k` for green's ([`reseg_levels`]).
     #[inline(always)]
     pub fn levels_bins(&self, r: u8, g: u8, b: u8) -> u8 {
-        let i = ((r as usize) << (2 * LUT_BITS)) | ((g as usize) << LUT_BITS) | b as usize;
-        self.levels[i & (LUT_SIZE - 1)]
+        self.levels[bin_index(r as usize, g as usize, b as usize)]
     }
 
     /// Class mask of one pixel.
     #[inline(always)]
     pub fn classify(&self, r: u8, g: u8, b: u8) -> u8 {
-        let i = ((r as usize >> SHIFT) << (2 * LUT_BITS))
-            | ((g as usize >> SHIFT) << LUT_BITS)
-            | (b as usize >> SHIFT);
-        self.table[i & (LUT_SIZE - 1)]
+        let bin = |v: u8| (v >> SHIFT) as usize;
+        self.table[bin_index(bin(r), bin(g), bin(b))]
     }
 }
 

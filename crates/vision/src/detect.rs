@@ -535,6 +535,9 @@ fn windows(
     // 6 px from its centroid, and a pixel more for blur
     let dot_r = 7.0 * s;
     let team_reach = half + 2.0 + dot_r;
+    // the farthest a plate's marker dots can be from its centre (coarse
+    // centroids are a little off)
+    let marker_reach = 1.9 * dd + 3.0;
     // one coarse marker blob this large is two dots merged
     let merged_pair = 70.0 * s2;
     for c in [ColourName::Yellow, ColourName::Blue] {
@@ -553,7 +556,7 @@ fn windows(
                     let (dx, dy) = (m.cx - b.cx, m.cy - b.cy);
                     dx.abs() <= half + 2.0
                         && dy.abs() <= half + 2.0
-                        && dx * dx + dy * dy <= (1.9 * dd + 3.0).powi(2)
+                        && dx * dx + dy * dy <= marker_reach.powi(2)
                 };
                 let (x0, x1) = (b.cx - half - 2.0, b.cx + half + 2.0);
                 let (n, area) = within_x(x0, x1)
@@ -572,7 +575,7 @@ fn windows(
                 // two spacings (or are two merged ones), as a plate's do;
                 // the centre dot is within 1.9 spacings of each of its
                 // markers, and the window also within reach of the box
-                let reach = 1.9 * dd + 3.0;
+                let reach = marker_reach;
                 for m in within_x(b.x_min as f64 - reach, b.x_max as f64 + reach)
                     .iter()
                     .filter(|m| m.cy >= b.y_min as f64 - reach && m.cy <= b.y_max as f64 + reach)
