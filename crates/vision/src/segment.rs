@@ -232,7 +232,14 @@ impl Segmenter {
             {
                 *c = lut.classify_coarse(q[0], q[1], q[2]);
             }
-            run_length(cls, cxs, cy as u16, &mut self.coarse_runs);
+            let n = cxe - cxs;
+            run_length(
+                &self.row_cls[cxs..],
+                n,
+                cxs,
+                cy as u16,
+                &mut self.coarse_runs,
+            );
         }
         split_runs(&self.coarse_runs, &mut self.crun, u8::MAX);
         let cell = (CELL_W * CELL_H) as u32;
@@ -561,9 +568,20 @@ impl Segmenter {
                         *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
                     }
                 } else {
-                    // vertical sums one pixel beyond the span where the
-                    // frame has one; the frame's edge pixels repeat
-                    let (va, vb) = (a.saturating_sub(3), (b + 3).min(stride));
+                    // the interior bins (both neighbours in the frame), over
+                    // whole vectors where the row allows (extra bins and
+                    // sums are of real pixels, and unused): no scalar tails
+                    let (ia, ib) = (a.max(3), b.min(stride.saturating_sub(3)));
+                    let (oa, ob) = widen(ia, ib, 3, stride.saturating_sub(3), 16);
+                    // vertical sums one pixel beyond them; the frame's edge
+                    // pixels repeat
+                    let (va, vb) = widen(
+                        a.min(oa).saturating_sub(3),
+                        (b.max(ob) + 3).min(stride),
+                        0,
+                        stride,
+                        16,
+                    );
                     let (u, c, d) = (&up[va..vb], &cur[va..vb], &down[va..vb]);
                     let vert = &mut self.vert[va..vb];
                     for (((o, &u), &c), &d) in vert.iter_mut().zip(u).zip(c).zip(d) {
@@ -571,14 +589,12 @@ impl Segmenter {
                     }
                     let v = &self.vert;
                     let out = &mut self.row_rgb;
-                    // interior: both neighbours inside [va, vb)
-                    let (ia, ib) = (a.max(va + 3), b.min(vb.saturating_sub(3)));
-                    if ia < ib {
-                        for (((o, &l), &m), &r) in out[ia..ib]
+                    if oa < ob {
+                        for (((o, &l), &m), &r) in out[oa..ob]
                             .iter_mut()
-                            .zip(&v[ia - 3..ib - 3])
-                            .zip(&v[ia..ib])
-                            .zip(&v[ia + 3..ib + 3])
+                            .zip(&v[oa - 3..ob - 3])
+                            .zip(&v[oa..ob])
+                            .zip(&v[oa + 3..ob + 3])
                         {
                             // the smoothed value's table bin: >> 4 rounds
                             // the sum of weights 16, >> 2 more its bin
@@ -588,8 +604,8 @@ impl Segmenter {
                     // frame edges: the missing neighbour is the pixel itself
                     for i in (a..ia.min(b)).chain(ib.max(a)..b) {
                         let m = v[i];
-                        let l = if i >= va + 3 { v[i - 3] } else { m };
-                        let r = if i + 3 < vb { v[i + 3] } else { m };
+                        let l = if i >= 3 { v[i - 3] } else { m };
+                        let r = if i + 3 < stride { v[i + 3] } else { m };
                         out[i] = ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
                     }
                     // the row holds table bins: classify them
@@ -597,7 +613,7 @@ impl Segmenter {
                     for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(3)) {
                         *c = lut.classify_bins(q[0], q[1], q[2]);
                     }
-                    run_length(cls, xs, y as u16, &mut self.runs);
+                    run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
                     return;
                 }
                 &self.row_rgb
@@ -607,7 +623,7 @@ impl Segmenter {
         for (c, px) in cls.iter_mut().zip(row[a..b].chunks_exact(3)) {
             *c = lut.classify(px[0], px[1], px[2]);
         }
-        run_length(cls, xs, y as u16, &mut self.runs);
+        run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
     }
 
     fn all_components(&mut self, min_area: u32) {
@@ -844,7 +860,7 @@ impl MaskRegions {
             return;
         }
         for (i, row) in masks.chunks_exact(rw).enumerate() {
-            run_length(row, x0, (y0 + i) as u16, &mut self.runs);
+            run_length(row, rw, x0, (y0 + i) as u16, &mut self.runs);
         }
         split_runs(&self.runs, &mut self.crun, u8::MAX);
     }
@@ -870,14 +886,31 @@ impl MaskRegions {
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
-/// Append the non-zero runs of one classified row (`cls[0]` is pixel `x0`).
+/// `[lo, hi)` grown to a multiple of `n` long within `[min, max)` (or to
+/// all of it), moved left where it would pass `max`.
+fn widen(lo: usize, hi: usize, min: usize, max: usize, n: usize) -> (usize, usize) {
+    if lo >= hi {
+        return (lo, hi);
+    }
+    let len = (hi - lo).next_multiple_of(n);
+    if len >= max.saturating_sub(min) {
+        (min.min(lo), max.max(hi))
+    } else {
+        let s = lo.min(max - len);
+        (s, s + len)
+    }
+}
+
+/// Append the non-zero runs of one classified row, `cls[..n]` (`cls[0]` is
+/// pixel `x0`; bytes of `cls` beyond `n` are read, not used, which spares
+/// the scalar tail).
 /// The row's boundaries (a class unlike the one before) are gathered 64
 /// positions at a time into a bit mask, eight at a time from a word
 /// compared with itself shifted by one class, and then visited bit by bit:
 /// few branches depend on the data, which on noisy rows would be coin
 /// tosses.
-fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
-    let n = cls.len();
+fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
+    let n = n.min(cls.len());
     if n == 0 {
         return;
     }
@@ -903,10 +936,11 @@ fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
         let end = (c + 64).min(n);
         let mut bits = 0u64;
         let mut p = c;
-        while p + 8 <= end {
+        while p < end && p + 8 <= cls.len() {
             let d = word(p) ^ word(p - 1);
             // bit 7 of each byte of `d` that is not zero
             let m = (((d & LOW7) + LOW7) | d) & !LOW7;
+            // (bits past `end` fall off the word or are masked below)
             bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (p - c);
             p += 8;
         }
@@ -914,6 +948,7 @@ fn run_length(cls: &[u8], x0: usize, y: u16, runs: &mut Vec<Run>) {
             bits |= ((cls[p] != cls[p - 1]) as u64) << (p - c);
             p += 1;
         }
+        bits &= u64::MAX >> (64 - (end - c));
         while bits != 0 {
             let q = c + bits.trailing_zeros() as usize;
             bits &= bits - 1;
