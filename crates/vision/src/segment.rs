@@ -161,7 +161,7 @@ impl Segmenter {
         }
         self.vert.resize(width * 3, 0);
         self.row_rgb.resize(width * 3, 0);
-        self.row_cls.resize(width + 8, 0);
+        self.row_cls.resize(width + RUN_SLACK, 0);
         true
     }
 
@@ -195,7 +195,7 @@ impl Segmenter {
         }
         let (cw, ch) = (width / CELL_W, height / CELL_H);
         let stride = width * 3;
-        self.row_cls.resize(cw + 8, 0);
+        self.row_cls.resize(cw + RUN_SLACK, 0);
         self.row_rgb.resize(stride, 0);
         self.row_pair.resize(stride, 0);
         for cy in 0..ch.min(rows.len() / CELL_H) {
@@ -886,6 +886,10 @@ impl MaskRegions {
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
+/// Bytes a row of classes has past its last pixel, read by [`run_length`]
+/// (a block of 64 classes and one word past it).
+const RUN_SLACK: usize = 72;
+
 /// `[lo, hi)` grown to a multiple of `n` long within `[min, max)` (or to
 /// all of it), moved left where it would pass `max`.
 fn widen(lo: usize, hi: usize, min: usize, max: usize, n: usize) -> (usize, usize) {
@@ -936,6 +940,16 @@ fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
         let end = (c + 64).min(n);
         let mut bits = 0u64;
         let mut p = c;
+        if c + 64 <= cls.len() {
+            // eight words whatever the span's length: a loop the branch
+            // predictor always gets right
+            for k in 0..8 {
+                let d = word(c + 8 * k) ^ word(c + 8 * k - 1);
+                let m = (((d & LOW7) + LOW7) | d) & !LOW7;
+                bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (8 * k);
+            }
+            p = end;
+        }
         while p < end && p + 8 <= cls.len() {
             let d = word(p) ^ word(p - 1);
             // bit 7 of each byte of `d` that is not zero
