@@ -5,6 +5,17 @@ mod common;
 
 use vision::{Detector, RgbFrame};
 
+/// Default parameters, with the smoothing of env SMOOTH (none, vertical).
+fn params_from_env() -> vision::DetectorParams {
+    let mut params = vision::DetectorParams::default();
+    match std::env::var("SMOOTH").as_deref() {
+        Ok("none") => params.smoothing = vision::Smoothing::None,
+        Ok("vertical") => params.smoothing = vision::Smoothing::Vertical,
+        _ => {}
+    }
+    params
+}
+
 fn main() {
     if std::env::args().nth(1).as_deref() == Some("all") {
         all_choices();
@@ -17,13 +28,7 @@ fn main() {
     for l in common::labels() {
         let img = common::load(&l.image);
         let cal = common::calibrate_from(&l, &img, per, std::env::var("REVERSE").is_ok());
-        let mut params = vision::DetectorParams::default();
-        match std::env::var("SMOOTH").as_deref() {
-            Ok("none") => params.smoothing = vision::Smoothing::None,
-            Ok("vertical") => params.smoothing = vision::Smoothing::Vertical,
-            _ => {}
-        }
-        let mut det = Detector::with_params(&cal, params).unwrap();
+        let mut det = Detector::with_params(&cal, params_from_env()).unwrap();
         let d = det.detect(RgbFrame::from_image(&img).unwrap()).unwrap();
         let s = common::score(&l, &d);
         println!(
@@ -133,7 +138,7 @@ fn all_choices() {
         for per in [1, 2] {
             for reverse in [false, true] {
                 let cal = common::calibrate_from(&l, &img, per, reverse);
-                let mut det = Detector::new(&cal).unwrap();
+                let mut det = Detector::with_params(&cal, params_from_env()).unwrap();
                 let d = det.detect(RgbFrame::from_image(&img).unwrap()).unwrap();
                 let s = common::score(&l, &d);
                 let choice = format!("{per}{}", if reverse { "r" } else { "f" });
