@@ -159,9 +159,10 @@ impl Segmenter {
             }
             return false;
         }
-        self.vert.resize(width * 3, 0);
-        self.row_rgb.resize(width * 3, 0);
-        self.row_cls.resize(width + RUN_SLACK, 0);
+        // two rows' worth: the binomial pass does a row pair at a time
+        self.vert.resize(2 * width * 3, 0);
+        self.row_rgb.resize(2 * width * 3, 0);
+        self.row_cls.resize(2 * (width + RUN_SLACK), 0);
         true
     }
 
@@ -531,12 +532,147 @@ impl Segmenter {
         }
         self.intervals = intervals;
         let spans = std::mem::take(&mut self.spans);
-        for &(y, a, b) in &spans[first_new..] {
-            self.classify_span(
-                rgb, width, height, y as usize, a as usize, b as usize, lut, smoothing,
-            );
+        let new = &spans[first_new..];
+        let mut k = 0;
+        while k < new.len() {
+            // row y's spans new[k..k2], the next row's new[k2..k3]
+            let y = new[k].0;
+            let k2 = k + new[k..].iter().take_while(|s| s.0 == y).count();
+            let k3 = k2 + new[k2..].iter().take_while(|s| s.0 == y + 1).count();
+            let paired = smoothing == Smoothing::Binomial3x3
+                && k3 - k2 == k2 - k
+                && new[k..k2]
+                    .iter()
+                    .zip(&new[k2..k3])
+                    .all(|(a, b)| (a.1, a.2) == (b.1, b.2));
+            if paired {
+                // a cell row's two rows, the same spans: smoothed and
+                // classified together (half the loops), then encoded in
+                // row order
+                let y = y as usize;
+                for &(_, a, b) in &new[k..k2] {
+                    self.binomial_rows::<2>(rgb, width, height, y, a as usize, b as usize, lut);
+                }
+                let row2 = width + RUN_SLACK;
+                for (r, y) in [(0, y), (row2, y + 1)] {
+                    for &(_, a, b) in &new[k..k2] {
+                        let (a, b) = (a as usize, b as usize);
+                        let cls = &self.row_cls[r + a..];
+                        run_length(cls, b - a, a, y as u16, &mut self.runs);
+                    }
+                }
+                k = k3;
+            } else {
+                for &(y, a, b) in &new[k..k2] {
+                    self.classify_span(
+                        rgb, width, height, y as usize, a as usize, b as usize, lut, smoothing,
+                    );
+                }
+                k = k2;
+            }
         }
         self.spans = spans;
+    }
+
+    /// Binomial smoothing and classification of pixels `xs..xe` of rows
+    /// `y..y + N` (`N` is 1 or 2; both rows in the frame): classes to
+    /// `row_cls` (the second row's from `width + RUN_SLACK` on).
+    #[allow(clippy::too_many_arguments)]
+    fn binomial_rows<const N: usize>(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        y: usize,
+        xs: usize,
+        xe: usize,
+        lut: &ColourLut,
+    ) {
+        let stride = width * 3;
+        let (a, b) = (xs * 3, xe * 3);
+        // source rows y - 1 ..= y + 2, the frame's edge rows repeated
+        let src = |k: usize| {
+            let r = (y + k).saturating_sub(1).min(height - 1);
+            &rgb[r * stride..(r + 1) * stride]
+        };
+        let rows = [src(0), src(1), src(2), src(3)];
+        // the interior bins (both neighbours in the frame), over whole
+        // vectors where the row allows (extra bins and sums are of real
+        // pixels, and unused): no scalar tails
+        let (ia, ib) = (a.max(3), b.min(stride.saturating_sub(3)));
+        let (oa, ob) = widen(ia, ib, 3, stride.saturating_sub(3), 16);
+        // vertical sums one pixel beyond them; the frame's edge pixels
+        // repeat
+        let (va, vb) = widen(
+            a.min(oa).saturating_sub(3),
+            (b.max(ob) + 3).min(stride),
+            0,
+            stride,
+            16,
+        );
+        let [s0, s1, s2, s3] = rows.map(|r| &r[va..vb]);
+        let (v0, v1) = self.vert.split_at_mut(stride);
+        let (v0, v1) = (&mut v0[va..vb], &mut v1[va..vb]);
+        if N == 2 {
+            for (((o0, o1), (&x0, &x1)), (&x2, &x3)) in v0
+                .iter_mut()
+                .zip(v1.iter_mut())
+                .zip(s0.iter().zip(s1))
+                .zip(s2.iter().zip(s3))
+            {
+                *o0 = x0 as u16 + 2 * x1 as u16 + x2 as u16;
+                *o1 = x1 as u16 + 2 * x2 as u16 + x3 as u16;
+            }
+        } else {
+            for (((o, &x0), &x1), &x2) in v0.iter_mut().zip(s0).zip(s1).zip(s2) {
+                *o = x0 as u16 + 2 * x1 as u16 + x2 as u16;
+            }
+        }
+        let (v0, v1) = self.vert.split_at(stride);
+        let (o0, o1) = self.row_rgb.split_at_mut(stride);
+        // the smoothed value's table bin: >> 4 rounds the sum of weights
+        // 16, >> 2 more its bin
+        let smooth = |l: u16, m: u16, r: u16| ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
+        if oa < ob {
+            let (l0, m0, r0) = (&v0[oa - 3..ob - 3], &v0[oa..ob], &v0[oa + 3..ob + 3]);
+            let (l1, m1, r1) = (&v1[oa - 3..ob - 3], &v1[oa..ob], &v1[oa + 3..ob + 3]);
+            let (p0, p1) = (&mut o0[oa..ob], &mut o1[oa..ob]);
+            for (((o, &l), &m), &r) in p0.iter_mut().zip(l0).zip(m0).zip(r0) {
+                *o = smooth(l, m, r);
+            }
+            if N == 2 {
+                for (((o, &l), &m), &r) in p1.iter_mut().zip(l1).zip(m1).zip(r1) {
+                    *o = smooth(l, m, r);
+                }
+            }
+        }
+        // frame edges: the missing neighbour is the pixel itself
+        for (v, o) in [(v0, &mut *o0), (v1, &mut *o1)].into_iter().take(N) {
+            for i in (a..ia.min(b)).chain(ib.max(a)..b) {
+                let m = v[i];
+                let l = if i >= 3 { v[i - 3] } else { m };
+                let r = if i + 3 < stride { v[i + 3] } else { m };
+                o[i] = smooth(l, m, r);
+            }
+        }
+        // the rows hold table bins: classify them
+        let (c0, c1) = self.row_cls.split_at_mut(width + RUN_SLACK);
+        let (c0, c1) = (&mut c0[xs..xe], &mut c1[xs..xe]);
+        let (q0, q1) = (&o0[a..b], &o1[a..b]);
+        if N == 2 {
+            for ((c0, c1), (p, q)) in c0
+                .iter_mut()
+                .zip(c1.iter_mut())
+                .zip(q0.chunks_exact(3).zip(q1.chunks_exact(3)))
+            {
+                *c0 = lut.classify_bins(p[0], p[1], p[2]);
+                *c1 = lut.classify_bins(q[0], q[1], q[2]);
+            }
+        } else {
+            for (c, p) in c0.iter_mut().zip(q0.chunks_exact(3)) {
+                *c = lut.classify_bins(p[0], p[1], p[2]);
+            }
+        }
     }
 
     /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`
@@ -568,51 +704,7 @@ impl Segmenter {
                         *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
                     }
                 } else {
-                    // the interior bins (both neighbours in the frame), over
-                    // whole vectors where the row allows (extra bins and
-                    // sums are of real pixels, and unused): no scalar tails
-                    let (ia, ib) = (a.max(3), b.min(stride.saturating_sub(3)));
-                    let (oa, ob) = widen(ia, ib, 3, stride.saturating_sub(3), 16);
-                    // vertical sums one pixel beyond them; the frame's edge
-                    // pixels repeat
-                    let (va, vb) = widen(
-                        a.min(oa).saturating_sub(3),
-                        (b.max(ob) + 3).min(stride),
-                        0,
-                        stride,
-                        16,
-                    );
-                    let (u, c, d) = (&up[va..vb], &cur[va..vb], &down[va..vb]);
-                    let vert = &mut self.vert[va..vb];
-                    for (((o, &u), &c), &d) in vert.iter_mut().zip(u).zip(c).zip(d) {
-                        *o = u as u16 + 2 * c as u16 + d as u16;
-                    }
-                    let v = &self.vert;
-                    let out = &mut self.row_rgb;
-                    if oa < ob {
-                        for (((o, &l), &m), &r) in out[oa..ob]
-                            .iter_mut()
-                            .zip(&v[oa - 3..ob - 3])
-                            .zip(&v[oa..ob])
-                            .zip(&v[oa + 3..ob + 3])
-                        {
-                            // the smoothed value's table bin: >> 4 rounds
-                            // the sum of weights 16, >> 2 more its bin
-                            *o = ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
-                        }
-                    }
-                    // frame edges: the missing neighbour is the pixel itself
-                    for i in (a..ia.min(b)).chain(ib.max(a)..b) {
-                        let m = v[i];
-                        let l = if i >= 3 { v[i - 3] } else { m };
-                        let r = if i + 3 < stride { v[i + 3] } else { m };
-                        out[i] = ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
-                    }
-                    // the row holds table bins: classify them
-                    let cls = &mut self.row_cls[xs..xe];
-                    for (c, q) in cls.iter_mut().zip(self.row_rgb[a..b].chunks_exact(3)) {
-                        *c = lut.classify_bins(q[0], q[1], q[2]);
-                    }
+                    self.binomial_rows::<1>(rgb, width, height, y, xs, xe, lut);
                     run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
                     return;
                 }
@@ -1162,6 +1254,37 @@ mod tests {
                     proptest::prop_assert_eq!([g.x_min, g.y_min, g.x_max, g.y_max], *bx);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn paired_rows_classify_as_single_rows() {
+        // the fine pass smooths and classifies a cell row's two rows
+        // together where their spans agree, one row at a time where the
+        // crop makes them differ: the runs equal a full pass's, row by row
+        let mut x = 12345u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
+        for (w, h) in [(64, 48), (97, 61), (5, 3), (33, 1)] {
+            let noise: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
+            let rgb = image(w, h, |x, y| colours[noise[y * w + x]]);
+            let lut = ColourLut::new(&Calibration::default());
+            // odd rows of the lower half lose their first 5 columns
+            let rows: Vec<(u16, u16)> = (0..h)
+                .map(|y| (if y % 2 == 1 && y > h / 2 { 5 } else { 0 }, w as u16))
+                .collect();
+            let mut full = Segmenter::new();
+            full.segment(&rgb, w, h, &rows, &lut, Smoothing::Binomial3x3, 1);
+            let mut fine = Segmenter::new();
+            let all = [(0, 0, w - 1, h - 1)];
+            fine.fine(&rgb, w, h, &rows, &all, &lut, Smoothing::Binomial3x3);
+            assert!(!full.runs().is_empty());
+            assert_eq!(fine.runs(), full.runs(), "{w} x {h}");
         }
     }
 
