@@ -659,7 +659,27 @@ impl Segmenter {
         let (c0, c1) = self.row_cls.split_at_mut(width + RUN_SLACK);
         let (c0, c1) = (&mut c0[xs..xe], &mut c1[xs..xe]);
         let (q0, q1) = (&o0[a..b], &o1[a..b]);
-        if N == 2 {
+        let n = xe - xs;
+        if N == 2 && n >= 8 {
+            // eight pixels of each row at a time, the last eight
+            // overlapping the ones before
+            let mut x = 0;
+            loop {
+                let at = x.min(n - 8);
+                let p: &[u8; 24] = q0[3 * at..3 * at + 24].try_into().expect("8 pixels");
+                let q: &[u8; 24] = q1[3 * at..3 * at + 24].try_into().expect("8 pixels");
+                let d0: &mut [u8; 8] = (&mut c0[at..at + 8]).try_into().expect("8 classes");
+                let d1: &mut [u8; 8] = (&mut c1[at..at + 8]).try_into().expect("8 classes");
+                for k in 0..8 {
+                    d0[k] = lut.classify_bins(p[3 * k], p[3 * k + 1], p[3 * k + 2]);
+                    d1[k] = lut.classify_bins(q[3 * k], q[3 * k + 1], q[3 * k + 2]);
+                }
+                if at == n - 8 {
+                    break;
+                }
+                x += 8;
+            }
+        } else if N == 2 {
             for ((c0, c1), (p, q)) in c0
                 .iter_mut()
                 .zip(c1.iter_mut())
