@@ -226,12 +226,28 @@ impl Segmenter {
             for ((o, &l), &r) in pair.iter_mut().zip(avg).zip(&avg[3..]) {
                 *o = ((l as u16 + r as u16 + 1) >> 1) as u8;
             }
-            let cls = &mut self.row_cls[cxs..cxe];
-            for (c, q) in cls
-                .iter_mut()
-                .zip(self.row_pair[a..b].chunks_exact(3 * CELL_W))
-            {
-                *c = lut.classify_coarse(q[0], q[1], q[2]);
+            let (cls, q) = (&mut self.row_cls[cxs..cxe], &self.row_pair[a..b]);
+            let n = cxe - cxs;
+            if n >= 8 {
+                // eight cells at a time, the last eight overlapping the
+                // ones before
+                let mut x = 0;
+                loop {
+                    let at = x.min(n - 8);
+                    let p: &[u8; 48] = q[6 * at..6 * at + 48].try_into().expect("8 cells");
+                    let c: &mut [u8; 8] = (&mut cls[at..at + 8]).try_into().expect("8 cells");
+                    for k in 0..8 {
+                        c[k] = lut.classify_coarse(p[6 * k], p[6 * k + 1], p[6 * k + 2]);
+                    }
+                    if at == n - 8 {
+                        break;
+                    }
+                    x += 8;
+                }
+            } else {
+                for (c, q) in cls.iter_mut().zip(q.chunks_exact(3 * CELL_W)) {
+                    *c = lut.classify_coarse(q[0], q[1], q[2]);
+                }
             }
             let n = cxe - cxs;
             run_length(
