@@ -1294,6 +1294,62 @@ mod tests {
     }
 
     #[test]
+    fn coarse_blobs_are_those_of_the_cells_classified_one_by_one() {
+        // each 2 x 4 cell is the rounded mean of its top 2 x 2 pixels,
+        // looked up in the coarse table; the blobs are the 8-connected
+        // regions of those cells, in full-resolution pixels
+        let lut = ColourLut::new(&Calibration::default());
+        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
+        let mut x = 777u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for (w, h) in [(64, 48), (97, 61), (34, 9), (17, 4)] {
+            // blocks of one colour 2 to 5 px a side, so cells mix colours
+            let bw = 2 + (next() % 4) as usize;
+            let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
+            let rgb = image(w, h, |x, y| colours[pick[(y / bw) * w + x / bw]]);
+            let rows: Vec<(u16, u16)> = vec![(0, w as u16); h];
+            let mut sg = Segmenter::new();
+            sg.coarse(&rgb, w, h, &rows, &lut, 1);
+            let (cw, ch) = (w / 2, h / 4);
+            let px = |x: usize, y: usize, c: usize| rgb[(y * w + x) * 3 + c] as u16;
+            let cells: Vec<u8> = (0..cw * ch)
+                .map(|i| {
+                    let (x, y) = (2 * (i % cw), 4 * (i / cw));
+                    let m = |c: usize| {
+                        let l = (px(x, y, c) + px(x, y + 1, c) + 1) >> 1;
+                        let r = (px(x + 1, y, c) + px(x + 1, y + 1, c) + 1) >> 1;
+                        ((l + r + 1) >> 1) as u8
+                    };
+                    lut.classify_coarse(m(0), m(1), m(2))
+                })
+                .collect();
+            for (k, c) in ColourName::ALL.into_iter().enumerate() {
+                let mut want = flood_blobs(&cells, cw, colour_bit(c));
+                let mut got: Vec<_> = sg.coarse_blobs[k]
+                    .iter()
+                    .map(|b| (b.area, b.x_min, b.y_min, b.x_max, b.y_max))
+                    .collect();
+                let mut want: Vec<_> = want
+                    .drain(..)
+                    .map(|(a, _, _, [x0, y0, x1, y1])| {
+                        let x1 = (2 * x1 + 1).min(w as u16 - 1);
+                        let y1 = (4 * y1 + 3).min(h as u16 - 1);
+                        (8 * a, 2 * x0, 4 * y0, x1, y1)
+                    })
+                    .collect();
+                got.sort();
+                want.sort();
+                assert_eq!(got, want, "{w} x {h}, {c:?}");
+            }
+        }
+    }
+
+    #[test]
     fn paired_rows_classify_as_single_rows() {
         // the fine pass smooths and classifies a cell row's two rows
         // together where their spans agree, one row at a time where the
