@@ -476,17 +476,28 @@ impl Segmenter {
                 // become NEW (cells hold 0, 1 or NEW = 2)
                 let mut fresh = 0u64;
                 let cells = &mut row[cx0..=cx1];
-                let mut words = cells.chunks_exact_mut(8);
-                for w8 in &mut words {
+                let n = cells.len();
+                let mut mark = |w8: &mut [u8]| {
                     let w = u64::from_ne_bytes((&*w8).try_into().expect("8 cells"));
                     let zero = !(w | (w >> 1)) & ONES;
                     fresh |= zero;
                     w8.copy_from_slice(&(w | (zero << 1)).to_ne_bytes());
-                }
-                for c in words.into_remainder() {
-                    let z = (*c == 0) as u8;
-                    fresh |= z as u64;
-                    *c |= z * NEW;
+                };
+                if n >= 8 {
+                    // whole words, the last one overlapping the one before
+                    // (marking a cell twice leaves it as once)
+                    let mut i = 0;
+                    while i + 8 < n {
+                        mark(&mut cells[i..i + 8]);
+                        i += 8;
+                    }
+                    mark(&mut cells[n - 8..]);
+                } else {
+                    for c in cells.iter_mut() {
+                        let z = (*c == 0) as u8;
+                        fresh |= z as u64;
+                        *c |= z * NEW;
+                    }
                 }
                 if fresh != 0 {
                     let r = &mut self.new_cells[cy];
