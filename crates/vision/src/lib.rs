@@ -1,4 +1,6 @@
-#![forbid(unsafe_code)]
+// One audited use: calling the AVX2 versions of the segmenter's hot loops
+// where the CPU has AVX2 (checked at run time), see `segment.rs`.
+#![deny(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
 pub mod adapt;

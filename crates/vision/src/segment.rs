@@ -93,6 +93,9 @@ pub struct Segmenter {
     /// full-resolution pixel coordinates (area in full-resolution pixels),
     /// in the order of their first cell (not sorted by size).
     pub coarse_blobs: [Vec<Blob>; 5],
+    /// Run the hot loops as 256-bit vector code (AVX2): set by
+    /// [`Segmenter::new`] when the CPU has it; the results are the same.
+    wide: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -106,9 +109,33 @@ struct Acc {
     y_max: u16,
 }
 
+/// Does this CPU run the 256-bit vector (AVX2) versions of the hot loops?
+fn wide_vectors_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 impl Segmenter {
+    /// A segmenter using the CPU's widest vector code it has a version for.
     pub fn new() -> Self {
-        Self::default()
+        Segmenter {
+            wide: wide_vectors_available(),
+            ..Self::default()
+        }
+    }
+
+    /// Use the 256-bit vector (AVX2) versions of the hot loops, if the CPU
+    /// has them (`true`), or the baseline ones (`false`): the same results,
+    /// at different speeds. Returns whether they are used.
+    pub fn set_wide_vectors(&mut self, on: bool) -> bool {
+        self.wide = on && wide_vectors_available();
+        self.wide
     }
 
     /// Pixels classified at full resolution by the last [`Segmenter::fine`].
@@ -179,6 +206,44 @@ impl Segmenter {
     /// is to find where the full-resolution pass is needed. Blobs smaller
     /// than `min_area` (full-resolution pixels) are left out.
     pub fn coarse(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        lut: &ColourLut,
+        min_area: u32,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only where the CPU has AVX2, checked
+            // at run time (`wide_vectors_available`)
+            #[allow(unsafe_code)]
+            unsafe {
+                self.coarse_avx2(rgb, width, height, rows, lut, min_area)
+            };
+            return;
+        }
+        self.coarse_body(rgb, width, height, rows, lut, min_area);
+    }
+
+    /// [`Segmenter::coarse`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn coarse_avx2(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        lut: &ColourLut,
+        min_area: u32,
+    ) {
+        self.coarse_body(rgb, width, height, rows, lut, min_area);
+    }
+
+    #[inline(always)]
+    fn coarse_body(
         &mut self,
         rgb: &[u8],
         width: usize,
@@ -456,6 +521,48 @@ impl Segmenter {
         lut: &ColourLut,
         smoothing: Smoothing,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only where the CPU has AVX2, checked
+            // at run time (`wide_vectors_available`)
+            #[allow(unsafe_code)]
+            unsafe {
+                self.classify_rects_avx2(rgb, width, height, rows, rects, lut, smoothing)
+            };
+            return;
+        }
+        self.classify_rects_body(rgb, width, height, rows, rects, lut, smoothing);
+    }
+
+    /// [`Segmenter::classify_rects`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn classify_rects_avx2(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        rects: &[(usize, usize, usize, usize)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+    ) {
+        self.classify_rects_body(rgb, width, height, rows, rects, lut, smoothing);
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn classify_rects_body(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        rects: &[(usize, usize, usize, usize)],
+        lut: &ColourLut,
+        smoothing: Smoothing,
+    ) {
         const NEW: u8 = 2;
         const ONES: u64 = 0x0101_0101_0101_0101;
         let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
@@ -605,6 +712,7 @@ impl Segmenter {
     /// `y..y + N` (`N` is 1 or 2; both rows in the frame): classes to
     /// `row_cls` (the second row's from `width + RUN_SLACK` on).
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn binomial_rows<const N: usize>(
         &mut self,
         rgb: &[u8],
@@ -725,6 +833,7 @@ impl Segmenter {
     /// Smooth, classify and run-length encode row `y`, pixels `xs..xe`
     /// (buffers sized by [`Segmenter::start_pass`]).
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn classify_span(
         &mut self,
         rgb: &[u8],
@@ -1357,6 +1466,53 @@ mod tests {
                 want.sort();
                 assert_eq!(got, want, "{w} x {h}, {c:?}");
             }
+        }
+    }
+
+    #[test]
+    fn wide_vector_code_gives_the_baseline_results() {
+        // the AVX2 versions of the coarse and fine passes (where this CPU
+        // has AVX2; else both segmenters run the baseline code)
+        let lut = ColourLut::new(&Calibration::default());
+        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
+        let mut x = 31337u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for (w, h) in [(640, 480), (97, 61), (33, 5)] {
+            let bw = 1 + (next() % 4) as usize;
+            let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
+            let rgb = image(w, h, |x, y| colours[pick[(y / bw) * w + x / bw]]);
+            let rows: Vec<(u16, u16)> = (0..h)
+                .map(|y| (if y % 3 == 1 { 3 } else { 0 }, w as u16))
+                .collect();
+            let rects: Vec<(usize, usize, usize, usize)> = (0..12)
+                .map(|_| {
+                    let (x0, y0) = ((next() % w as u64) as usize, (next() % h as u64) as usize);
+                    (
+                        x0,
+                        y0,
+                        x0 + (next() % 70) as usize,
+                        y0 + (next() % 50) as usize,
+                    )
+                })
+                .collect();
+            let mut wide = Segmenter::new();
+            let mut base = Segmenter::new();
+            base.set_wide_vectors(false);
+            for sg in [&mut wide, &mut base] {
+                sg.coarse(&rgb, w, h, &rows, &lut, 8);
+                sg.fine(&rgb, w, h, &rows, &rects[..6], &lut, Smoothing::Binomial3x3);
+                sg.extend(&rgb, w, h, &rows, &rects[6..], &lut, Smoothing::Binomial3x3);
+                sg.region_blobs(w, h, &rows, 1, 26);
+            }
+            assert_eq!(wide.coarse_blobs, base.coarse_blobs, "{w} x {h}");
+            assert_eq!(wide.runs(), base.runs(), "{w} x {h}");
+            assert_eq!(wide.blobs, base.blobs, "{w} x {h}");
+            assert!(!base.runs().is_empty() && !base.coarse_blobs[1].is_empty());
         }
     }
 
