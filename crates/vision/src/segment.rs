@@ -1134,6 +1134,55 @@ impl MaskRegions {
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
+/// Bit `k` set where `cls[c + k] != cls[c + k - 1]`, for `k` in `0..64`
+/// (`1 <= c` and `c + 64 <= cls.len()`).
+fn boundaries64(cls: &[u8], c: usize) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: SSE2 is part of every x86-64 CPU (the target's baseline)
+        #[allow(unsafe_code)]
+        unsafe {
+            boundaries64_sse2(cls, c)
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        boundaries64_words(cls, c)
+    }
+}
+
+/// [`boundaries64`] eight classes a word: bit 7 of each byte of a word
+/// compared with itself shifted by one class, gathered into a byte.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn boundaries64_words(cls: &[u8], c: usize) -> u64 {
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    // gathers bit 8t of a word into bit t of its top byte
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
+    let mut bits = 0;
+    for k in 0..8 {
+        let d = word(c + 8 * k) ^ word(c + 8 * k - 1);
+        let m = (((d & LOW7) + LOW7) | d) & !LOW7;
+        bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (8 * k);
+    }
+    bits
+}
+
+/// [`boundaries64`] sixteen classes a vector compare.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+fn boundaries64_sse2(cls: &[u8], c: usize) -> u64 {
+    use std::arch::x86_64::{_mm_cmpeq_epi8, _mm_movemask_epi8, _mm_set_epi64x};
+    let word = |at: usize| i64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
+    let v = |at: usize| _mm_set_epi64x(word(at + 8), word(at));
+    let mut same = 0u64;
+    for j in 0..4 {
+        let eq = _mm_cmpeq_epi8(v(c + 16 * j), v(c + 16 * j - 1));
+        same |= (_mm_movemask_epi8(eq) as u32 as u64) << (16 * j);
+    }
+    !same
+}
+
 /// Bytes a row of classes has past its last pixel, read by [`run_length`]
 /// (a block of 64 classes and one word past it).
 const RUN_SLACK: usize = 72;
@@ -1189,13 +1238,9 @@ fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
         let mut bits = 0u64;
         let mut p = c;
         if c + 64 <= cls.len() {
-            // eight words whatever the span's length: a loop the branch
-            // predictor always gets right
-            for k in 0..8 {
-                let d = word(c + 8 * k) ^ word(c + 8 * k - 1);
-                let m = (((d & LOW7) + LOW7) | d) & !LOW7;
-                bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (8 * k);
-            }
+            // a whole block whatever the span's length: no loop exit for
+            // the branch predictor to miss
+            bits = boundaries64(cls, c);
             p = end;
         }
         while p < end && p + 8 <= cls.len() {
@@ -1465,6 +1510,36 @@ mod tests {
                 got.sort();
                 want.sort();
                 assert_eq!(got, want, "{w} x {h}, {c:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn block_boundaries_are_the_changes_of_class() {
+        let mut x = 99u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for density in [1u64, 3, 10, 50] {
+            // classes that change with the given odds (in 64), some
+            // differing from their neighbour in one bit only
+            let mut cls = vec![0u8; 200];
+            for i in 1..cls.len() {
+                cls[i] = if next() % 64 < density {
+                    cls[i - 1] ^ (1 << (next() % 8))
+                } else {
+                    cls[i - 1]
+                };
+            }
+            for c in 1..=cls.len() - 64 {
+                let want = (0..64).fold(0u64, |b, k| {
+                    b | ((cls[c + k] != cls[c + k - 1]) as u64) << k
+                });
+                assert_eq!(boundaries64(&cls, c), want, "at {c}");
+                assert_eq!(boundaries64_words(&cls, c), want, "at {c}");
             }
         }
     }
