@@ -1458,20 +1458,28 @@ mod tests {
         }
     }
 
+    /// A xorshift sequence from `seed` (not 0).
+    fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        }
+    }
+
+    /// Yellow, grey, pink, green and blue that the default thresholds
+    /// classify.
+    const PALETTE: [[u8; 3]; 5] = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
+
     #[test]
     fn coarse_blobs_are_those_of_the_cells_classified_one_by_one() {
         // each 2 x 4 cell is the rounded mean of its top 2 x 2 pixels,
         // looked up in the coarse table; the blobs are the 8-connected
         // regions of those cells, in full-resolution pixels
         let lut = ColourLut::new(&Calibration::default());
-        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
-        let mut x = 777u64;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
+        let colours = PALETTE;
+        let mut next = xorshift(777);
         for (w, h) in [(64, 48), (97, 61), (34, 9), (17, 4)] {
             // blocks of one colour 2 to 5 px a side, so cells mix colours
             let bw = 2 + (next() % 4) as usize;
@@ -1516,13 +1524,7 @@ mod tests {
 
     #[test]
     fn block_boundaries_are_the_changes_of_class() {
-        let mut x = 99u64;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
+        let mut next = xorshift(99);
         for density in [1u64, 3, 10, 50] {
             // classes that change with the given odds (in 64), some
             // differing from their neighbour in one bit only
@@ -1549,14 +1551,8 @@ mod tests {
         // the AVX2 versions of the coarse and fine passes (where this CPU
         // has AVX2; else both segmenters run the baseline code)
         let lut = ColourLut::new(&Calibration::default());
-        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
-        let mut x = 31337u64;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
+        let colours = PALETTE;
+        let mut next = xorshift(31337);
         for (w, h) in [(640, 480), (97, 61), (33, 5)] {
             let bw = 1 + (next() % 4) as usize;
             let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
@@ -1596,14 +1592,8 @@ mod tests {
         // the fine pass smooths and classifies a cell row's two rows
         // together where their spans agree, one row at a time where the
         // crop makes them differ: the runs equal a full pass's, row by row
-        let mut x = 12345u64;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
-        let colours = [YELLOW, GREY, [230, 60, 160], [40, 180, 60], [30, 60, 200]];
+        let mut next = xorshift(12345);
+        let colours = PALETTE;
         for (w, h) in [(64, 48), (97, 61), (5, 3), (33, 1)] {
             let noise: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
             let rgb = image(w, h, |x, y| colours[noise[y * w + x]]);
