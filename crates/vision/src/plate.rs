@@ -618,20 +618,10 @@ impl DotWeight {
     fn of(&self, [r, g, b]: [u8; 3]) -> f32 {
         let (r, g, b) = (r as f32, g as f32, b as f32);
         let v = r.max(g).max(b);
-        if v <= self.v_floor {
-            // dull: nothing else to compute
-            return 0.0;
-        }
         let kv = 1.0 - ((self.v_min - v).max(0.0) + (v - self.v_max).max(0.0)) * self.inv_v_margin;
-        if kv <= 0.0 {
-            return 0.0;
-        }
         let d = v - r.min(g).min(b);
         let s = 255.0 * d / v;
         let ks = 1.0 - ((self.s_min - s).max(0.0) + (s - self.s_max).max(0.0)) * self.inv_s_margin;
-        if ks <= 0.0 || d <= 0.0 {
-            return 0.0;
-        }
         // hue in OpenCV units (0..180), as `rgb_to_hsv`
         let h6 = if v == r {
             (g - b) / d
@@ -646,22 +636,27 @@ impl DotWeight {
             h6 * 30.0
         };
         // distance outside [lo, hi], hue being circular
-        let out = if (h >= self.lo && h <= self.hi) || h + 180.0 <= self.hi {
+        let circ = |a: f32, b: f32| {
+            let x = (a - b).abs();
+            let x = if x >= 180.0 { x - 180.0 } else { x };
+            x.min(180.0 - x)
+        };
+        let inside = (h >= self.lo && h <= self.hi) || h + 180.0 <= self.hi;
+        let out = if inside {
             0.0
         } else {
-            // both in [0, 360): distance on a circle of 180
-            let circ = |a: f32, b: f32| {
-                let x = (a - b).abs();
-                let x = if x >= 180.0 { x - 180.0 } else { x };
-                x.min(180.0 - x)
-            };
             circ(h, self.lo).min(circ(h, self.hi))
         };
         let kh = 1.0 - out * (1.0 / 6.0);
-        if kh <= 0.0 {
-            return 0.0;
+        // every factor is computed (no early exits, whose branches the
+        // predictor misses on a dot's rim); a pixel that is dull, or out
+        // of any range by its margin, or grey (no hue) weighs nothing
+        let counts = (v > self.v_floor) & (kv > 0.0) & (ks > 0.0) & (d > 0.0) & (kh > 0.0);
+        if counts {
+            kh * ks * kv * (v - self.v_floor)
+        } else {
+            0.0
         }
-        kh * ks * kv * (v - self.v_floor)
     }
 }
 
