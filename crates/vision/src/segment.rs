@@ -314,7 +314,6 @@ impl Segmenter {
                     *c = lut.classify_coarse(q[0], q[1], q[2]);
                 }
             }
-            let n = cxe - cxs;
             run_length(
                 &self.row_cls[cxs..],
                 n,
@@ -850,21 +849,21 @@ impl Segmenter {
         let cur = &rgb[y * stride..(y + 1) * stride];
         let row: &[u8] = match smoothing {
             Smoothing::None => cur,
-            Smoothing::Vertical | Smoothing::Binomial3x3 => {
+            Smoothing::Vertical => {
                 let up = &rgb[y.saturating_sub(1) * stride..][..stride];
                 let down = &rgb[(y + 1).min(height - 1) * stride..][..stride];
-                if smoothing == Smoothing::Vertical {
-                    let (u, c, d) = (&up[a..b], &cur[a..b], &down[a..b]);
-                    let out = &mut self.row_rgb[a..b];
-                    for (((o, &u), &c), &d) in out.iter_mut().zip(u).zip(c).zip(d) {
-                        *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
-                    }
-                } else {
-                    self.binomial_rows::<1>(rgb, width, height, y, xs, xe, lut);
-                    run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
-                    return;
+                let (u, c, d) = (&up[a..b], &cur[a..b], &down[a..b]);
+                let out = &mut self.row_rgb[a..b];
+                for (((o, &u), &c), &d) in out.iter_mut().zip(u).zip(c).zip(d) {
+                    *o = ((u as u16 + 2 * c as u16 + d as u16 + 2) >> 2) as u8;
                 }
                 &self.row_rgb
+            }
+            Smoothing::Binomial3x3 => {
+                // smoothed to table bins and classified in one go
+                self.binomial_rows::<1>(rgb, width, height, y, xs, xe, lut);
+                run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
+                return;
             }
         };
         let cls = &mut self.row_cls[xs..xe];
@@ -1151,21 +1150,26 @@ fn boundaries64(cls: &[u8], c: usize) -> u64 {
     }
 }
 
-/// [`boundaries64`] eight classes a word: bit 7 of each byte of a word
-/// compared with itself shifted by one class, gathered into a byte.
+/// [`boundaries64`] eight classes a word.
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 fn boundaries64_words(cls: &[u8], c: usize) -> u64 {
+    (0..8).fold(0, |bits, k| {
+        bits | word_boundaries(cls, c + 8 * k) << (8 * k)
+    })
+}
+
+/// Bit `k` set where `cls[p + k] != cls[p + k - 1]`, for `k` in `0..8`
+/// (`1 <= p` and `p + 8 <= cls.len()`): bit 7 of each byte of a word
+/// compared with itself shifted by one class, gathered into a byte.
+fn word_boundaries(cls: &[u8], p: usize) -> u64 {
     const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
     // gathers bit 8t of a word into bit t of its top byte
     const GATHER: u64 = 0x0102_0408_1020_4080;
     let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
-    let mut bits = 0;
-    for k in 0..8 {
-        let d = word(c + 8 * k) ^ word(c + 8 * k - 1);
-        let m = (((d & LOW7) + LOW7) | d) & !LOW7;
-        bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (8 * k);
-    }
-    bits
+    let d = word(p) ^ word(p - 1);
+    // bit 7 of each byte of `d` that is not zero
+    let m = (((d & LOW7) + LOW7) | d) & !LOW7;
+    (m >> 7).wrapping_mul(GATHER) >> 56
 }
 
 /// [`boundaries64`] sixteen classes a vector compare.
@@ -1226,10 +1230,6 @@ fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
         });
         runs.truncate(k + (mask != 0) as usize);
     };
-    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
-    // gathers bit 8t of a word into bit t of its top byte
-    const GATHER: u64 = 0x0102_0408_1020_4080;
-    let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
     runs.reserve(n + 1);
     let (mut start, mut cur) = (0usize, cls[0]);
     let mut c = 1;
@@ -1244,11 +1244,8 @@ fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
             p = end;
         }
         while p < end && p + 8 <= cls.len() {
-            let d = word(p) ^ word(p - 1);
-            // bit 7 of each byte of `d` that is not zero
-            let m = (((d & LOW7) + LOW7) | d) & !LOW7;
             // (bits past `end` fall off the word or are masked below)
-            bits |= ((m >> 7).wrapping_mul(GATHER) >> 56) << (p - c);
+            bits |= word_boundaries(cls, p) << (p - c);
             p += 8;
         }
         while p < end {
