@@ -540,6 +540,12 @@ fn windows(
     let marker_reach = 1.9 * dd + 3.0;
     // one coarse marker blob this large is two dots merged
     let merged_pair = 70.0 * s2;
+    // how far outside its markers' centroids a centre's coarse centroid
+    // can be (both are a little off)
+    let amid_tol = 0.25 * dd + 2.0;
+    // the team-colour blobs given a plate window, with whether they are
+    // amid their markers (see below)
+    let mut plates: Vec<(&Blob, bool)> = Vec::new();
     for c in [ColourName::Yellow, ColourName::Blue] {
         for b in &coarse[c as usize] {
             if (b.area as f64) < min.team {
@@ -559,15 +565,39 @@ fn windows(
                         && dx * dx + dy * dy <= marker_reach.powi(2)
                 };
                 let (x0, x1) = (b.cx - half - 2.0, b.cx + half + 2.0);
-                let (n, area) = within_x(x0, x1)
-                    .iter()
-                    .filter(near)
-                    .fold((0, 0.0), |(n, a), m| (n + 1, a + m.area as f64));
+                let (n, area, bx) = within_x(x0, x1).iter().filter(near).fold(
+                    (
+                        0,
+                        0.0,
+                        [
+                            f64::INFINITY,
+                            f64::INFINITY,
+                            f64::NEG_INFINITY,
+                            f64::NEG_INFINITY,
+                        ],
+                    ),
+                    |(n, a, r), m| {
+                        let r = [
+                            r[0].min(m.cx),
+                            r[1].min(m.cy),
+                            r[2].max(m.cx),
+                            r[3].max(m.cy),
+                        ];
+                        (n + 1, a + m.area as f64, r)
+                    },
+                );
                 // or one, with two marker specks: in dim light a plate's
                 // smaller dots can fall below the coarse marker size
                 let with_specks = n == 1 && in_x(&specks, x0, x1).iter().filter(near).count() >= 2;
                 if n >= 2 || area >= merged_pair || with_specks {
-                    push(b.cx, b.cy, b.cx, b.cy, team_reach);
+                    // amid three markers or more: within their centroids'
+                    // box, as a plate's centre is within its corners'
+                    let amid = n >= 3
+                        && b.cx >= bx[0] - amid_tol
+                        && b.cx <= bx[2] + amid_tol
+                        && b.cy >= bx[1] - amid_tol
+                        && b.cy <= bx[3] + amid_tol;
+                    plates.push((b, amid));
                 }
             } else {
                 // the blob may have merged with a centre dot: windows around
@@ -605,6 +635,30 @@ fn windows(
                     }
                 }
             }
+        }
+    }
+    // a team-colour blob beside a plate (interference specks, a fringe)
+    // sees that plate's markers but is not amid them: it gets no window of
+    // its own when a blob amid them has every marker near it as near
+    let near_all = |a: &Blob, b: &Blob| {
+        let near = |o: &Blob, m: &Blob| {
+            let (dx, dy) = (m.cx - o.cx, m.cy - o.cy);
+            dx.abs() <= half + 2.0
+                && dy.abs() <= half + 2.0
+                && dx * dx + dy * dy <= marker_reach.powi(2)
+        };
+        within_x(b.cx - half - 2.0, b.cx + half + 2.0)
+            .iter()
+            .filter(|m| near(b, m))
+            .all(|m| near(a, m))
+    };
+    for &(b, amid) in &plates {
+        let explained = !amid
+            && plates
+                .iter()
+                .any(|&(a, a_amid)| a_amid && !std::ptr::eq(a, b) && near_all(a, b));
+        if !explained {
+            push(b.cx, b.cy, b.cx, b.cy, team_reach);
         }
     }
     // red blobs: the blob itself first (see `ball_windows` for the rest)
@@ -679,5 +733,85 @@ mod tests {
         assert!((h - 43.9).abs() < 0.05, "{h}");
         assert_eq!(wrap_deg(-1e-18), 0.0);
         assert!((angle_diff_deg(359.0, 2.0) - 3.0).abs() < 1e-9);
+    }
+
+    /// A coarse blob of `area` pixels, `side` px square, centred at (x, y).
+    fn coarse_blob(colour: ColourName, (x, y): (f64, f64), side: u16, area: u32) -> Blob {
+        let (x0, y0) = (
+            (x - side as f64 / 2.0) as u16,
+            (y - side as f64 / 2.0) as u16,
+        );
+        Blob {
+            colour,
+            area,
+            cx: x,
+            cy: y,
+            x_min: x0,
+            y_min: y0,
+            x_max: x0 + side - 1,
+            y_max: y0 + side - 1,
+            clipped: false,
+        }
+    }
+
+    #[test]
+    fn team_specks_beside_a_plate_get_no_window_of_their_own() {
+        let p = DetectorParams::default();
+        let min = CoarseMinimums::new(&p, 1.0);
+        // a blue centre amid four markers at (100, 100), and a yellow speck
+        // 14 px to its right that sees the same markers
+        let plate = |centre: bool, extra: bool| {
+            let mut coarse: [Vec<Blob>; 5] = Default::default();
+            if centre {
+                coarse[ColourName::Blue as usize].push(coarse_blob(
+                    ColourName::Blue,
+                    (100.0, 100.0),
+                    6,
+                    32,
+                ));
+            }
+            for (k, (dx, dy)) in [(-8.0, -8.0), (8.0, -8.0), (-8.0, 8.0), (8.0, 8.0)]
+                .into_iter()
+                .enumerate()
+            {
+                let c = if k == 0 {
+                    ColourName::Pink
+                } else {
+                    ColourName::Green
+                };
+                coarse[c as usize].push(coarse_blob(c, (100.0 + dx, 100.0 + dy), 6, 32));
+            }
+            if extra {
+                // elsewhere, a speck with two markers of its own
+                let y = ColourName::Yellow;
+                coarse[y as usize].push(coarse_blob(y, (300.0, 300.0), 4, 16));
+                for x in [292.0, 308.0] {
+                    let g = ColourName::Green;
+                    coarse[g as usize].push(coarse_blob(g, (x, 292.0), 6, 32));
+                }
+            }
+            coarse[ColourName::Yellow as usize].push(coarse_blob(
+                ColourName::Yellow,
+                (114.0, 100.0),
+                4,
+                16,
+            ));
+            let mut out = Vec::new();
+            windows(&coarse, (640, 480), &min, &p, 1.0, &mut out);
+            out
+        };
+        let reach = (p.window_px / 2.0 + 2.0 + 7.0) as usize;
+        let around = |x: usize, y: usize| (x - reach, y - reach, x + reach, y + reach);
+        assert_eq!(plate(true, false), vec![around(100, 100)]);
+        // no blob amid the markers: the speck keeps its window
+        assert_eq!(plate(false, false), vec![around(114, 100)]);
+        // a speck elsewhere, with markers the centre does not see, keeps
+        // its window
+        let both = plate(true, true);
+        assert_eq!(both.len(), 2, "{both:?}");
+        assert!(
+            both.contains(&around(100, 100)) && both.contains(&around(300, 300)),
+            "{both:?}"
+        );
     }
 }
