@@ -70,6 +70,24 @@ const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
 fn bin_index(r: usize, g: usize, b: usize) -> usize {
     ((r << (2 * LUT_BITS)) | (g << LUT_BITS) | b) & (LUT_SIZE - 1)
 }
+/// Table indices of the colours `bins` holds as table bins, three bytes a
+/// colour (see [`ColourLut::classify_index`]); one index per whole colour,
+/// as many as `out` holds.
+#[inline(always)]
+pub fn bins_index(bins: &[u8], out: &mut [u32]) {
+    for (o, p) in out.iter_mut().zip(bins.chunks_exact(3)) {
+        *o = ((p[0] as u32) << (2 * LUT_BITS)) | ((p[1] as u32) << LUT_BITS) | p[2] as u32;
+    }
+}
+/// Coarse table indices (see [`ColourLut::classify_coarse`]) of the
+/// colours at the start of each `stride`-byte step of `rgb`, as many as
+/// `out` holds.
+#[inline(always)]
+pub fn coarse_index<const STRIDE: usize>(rgb: &[u8], out: &mut [u16]) {
+    for (o, p) in out.iter_mut().zip(rgb.chunks_exact(STRIDE)) {
+        *o = (((p[0] >> 3) as u16) << 10) | (((p[1] >> 3) as u16) << 5) | (p[2] >> 3) as u16;
+    }
+}
 /// Bits a channel value is shifted right by to give its table bin.
 pub const SHIFT: u32 = 8 - LUT_BITS;
 
@@ -253,11 +271,25 @@ impl ColourLut {
         self.coarse[i & (COARSE_SIZE - 1)]
     }
 
+    /// Class mask of a colour given by its coarse table index (see
+    /// [`coarse_index`]).
+    #[inline(always)]
+    pub fn classify_coarse_index(&self, i: u16) -> u8 {
+        self.coarse[i as usize & (COARSE_SIZE - 1)]
+    }
+
     /// Class mask of a colour given by its table bins (each channel's
     /// value `>> SHIFT`, below `1 << LUT_BITS`).
     #[inline(always)]
     pub fn classify_bins(&self, r: u8, g: u8, b: u8) -> u8 {
         self.table[bin_index(r as usize, g as usize, b as usize)]
+    }
+
+    /// Class mask of a colour given by its table index (see
+    /// [`bins_index`]).
+    #[inline(always)]
+    pub fn classify_index(&self, i: u32) -> u8 {
+        self.table[i as usize & (LUT_SIZE - 1)]
     }
 
     /// The stricter marker levels of a colour given by its table bins

@@ -4,7 +4,7 @@
 //! and bounding box.
 
 use crate::calibration::ColourName;
-use crate::colour::{ColourLut, SHIFT, colour_bit};
+use crate::colour::{ColourLut, SHIFT, bins_index, coarse_index, colour_bit};
 
 /// Smoothing applied before classification. A [1, 2, 1] binomial kernel:
 /// vertical alone evens out the interlaced chroma of analogue cameras
@@ -70,6 +70,10 @@ pub struct Segmenter {
     /// pixel to its right.
     row_pair: Vec<u8>,
     row_cls: Vec<u8>,
+    /// Table indices of a row pair's pixels (see [`bins_index`]).
+    idx: Vec<u32>,
+    /// Coarse table indices of a row of cells.
+    coarse_idx: Vec<u16>,
     runs: Vec<Run>,
     /// Runs split by class bit (see [`split_runs`]).
     crun: Lists,
@@ -264,6 +268,7 @@ impl Segmenter {
         self.row_cls.resize(cw + RUN_SLACK, 0);
         self.row_rgb.resize(stride, 0);
         self.row_pair.resize(stride, 0);
+        self.coarse_idx.resize(cw, 0);
         for cy in 0..ch.min(rows.len() / CELL_H) {
             // the crop of the cell's rows
             let (xs, xe) = rows[CELL_H * cy..CELL_H * (cy + 1)]
@@ -293,27 +298,10 @@ impl Segmenter {
             }
             let (cls, q) = (&mut self.row_cls[cxs..cxe], &self.row_pair[a..b]);
             let n = cxe - cxs;
-            if n >= 8 {
-                // eight cells at a time, the last eight overlapping the
-                // ones before
-                let mut x = 0;
-                loop {
-                    let at = x.min(n - 8);
-                    let p: &[u8; 48] = q[6 * at..6 * at + 48].try_into().expect("8 cells");
-                    let c: &mut [u8; 8] = (&mut cls[at..at + 8]).try_into().expect("8 cells");
-                    for k in 0..8 {
-                        c[k] = lut.classify_coarse(p[6 * k], p[6 * k + 1], p[6 * k + 2]);
-                    }
-                    if at == n - 8 {
-                        break;
-                    }
-                    x += 8;
-                }
-            } else {
-                for (c, q) in cls.iter_mut().zip(q.chunks_exact(3 * CELL_W)) {
-                    *c = lut.classify_coarse(q[0], q[1], q[2]);
-                }
-            }
+            // table indices (vector code), then one lookup a cell
+            let idx = &mut self.coarse_idx[..n];
+            coarse_index::<{ 3 * CELL_W }>(q, idx);
+            lookup(idx, cls, |i| lut.classify_coarse_index(i));
             run_length(
                 &self.row_cls[cxs..],
                 n,
@@ -486,8 +474,16 @@ impl Segmenter {
         }
         // a blob whose box (one pixel larger) reaches a crop pixel outside
         // the region may be cut
-        let outside = |roi: &[u8], x: usize, y: usize| {
-            let (xs, xe) = rows.get(y).map_or((0, 0), |r| (r.0 as usize, r.1 as usize));
+        let crop = |y: usize| rows.get(y).map_or((0, 0), |r| (r.0 as usize, r.1 as usize));
+        let roi = &self.roi;
+        // pixels x0..=x1 of row y: the cells of those in the crop
+        let row_out = |y: usize, x0: usize, x1: usize| {
+            let (xs, xe) = crop(y);
+            let (lo, hi) = (x0.max(xs), x1.min(xe.saturating_sub(1)));
+            lo <= hi && xs < xe && roi[(y / 2) * cw + lo / 2..=(y / 2) * cw + hi / 2].contains(&0)
+        };
+        let px_out = |x: usize, y: usize| {
+            let (xs, xe) = crop(y);
             x >= xs && x < xe && roi[(y / 2) * cw + x / 2] == 0
         };
         for b in out.iter_mut() {
@@ -499,10 +495,9 @@ impl Segmenter {
             let x1 = (b.x_max as usize + 1).min(width - 1);
             let y0 = (b.y_min as usize).saturating_sub(1);
             let y1 = (b.y_max as usize + 1).min(height - 1);
-            let mut ring = (x0..=x1)
-                .flat_map(|x| [(x, y0), (x, y1)])
-                .chain((y0..=y1).flat_map(|y| [(x0, y), (x1, y)]));
-            b.clipped = ring.any(|(x, y)| outside(&self.roi, x, y));
+            b.clipped = row_out(y0, x0, x1)
+                || row_out(y1, x0, x1)
+                || (y0..=y1).any(|y| px_out(x0, y) || px_out(x1, y));
         }
     }
 
@@ -793,39 +788,14 @@ impl Segmenter {
         let (c0, c1) = self.row_cls.split_at_mut(width + RUN_SLACK);
         let (c0, c1) = (&mut c0[xs..xe], &mut c1[xs..xe]);
         let (q0, q1) = (&o0[a..b], &o1[a..b]);
+        // table indices (vector code), then one lookup a pixel
         let n = xe - xs;
-        if N == 2 && n >= 8 {
-            // eight pixels of each row at a time, the last eight
-            // overlapping the ones before
-            let mut x = 0;
-            loop {
-                let at = x.min(n - 8);
-                let p: &[u8; 24] = q0[3 * at..3 * at + 24].try_into().expect("8 pixels");
-                let q: &[u8; 24] = q1[3 * at..3 * at + 24].try_into().expect("8 pixels");
-                let d0: &mut [u8; 8] = (&mut c0[at..at + 8]).try_into().expect("8 classes");
-                let d1: &mut [u8; 8] = (&mut c1[at..at + 8]).try_into().expect("8 classes");
-                for k in 0..8 {
-                    d0[k] = lut.classify_bins(p[3 * k], p[3 * k + 1], p[3 * k + 2]);
-                    d1[k] = lut.classify_bins(q[3 * k], q[3 * k + 1], q[3 * k + 2]);
-                }
-                if at == n - 8 {
-                    break;
-                }
-                x += 8;
-            }
-        } else if N == 2 {
-            for ((c0, c1), (p, q)) in c0
-                .iter_mut()
-                .zip(c1.iter_mut())
-                .zip(q0.chunks_exact(3).zip(q1.chunks_exact(3)))
-            {
-                *c0 = lut.classify_bins(p[0], p[1], p[2]);
-                *c1 = lut.classify_bins(q[0], q[1], q[2]);
-            }
-        } else {
-            for (c, p) in c0.iter_mut().zip(q0.chunks_exact(3)) {
-                *c = lut.classify_bins(p[0], p[1], p[2]);
-            }
+        self.idx.resize(2 * width, 0);
+        let (i0, i1) = self.idx.split_at_mut(width);
+        for (i, q, c) in [(i0, q0, c0), (i1, q1, c1)].into_iter().take(N) {
+            let i = &mut i[..n];
+            bins_index(q, i);
+            lookup(i, c, |i| lut.classify_index(i));
         }
     }
 
@@ -1125,6 +1095,33 @@ impl MaskRegions {
             out,
         );
         largest_first(out);
+    }
+}
+
+/// Classes of the table indices `idx` to `cls` by `class` (as many as
+/// both hold): eight at a time, the last eight overlapping the ones before
+/// (no loop exit per pixel).
+#[inline(always)]
+fn lookup<I: Copy>(idx: &[I], cls: &mut [u8], class: impl Fn(I) -> u8) {
+    let n = idx.len().min(cls.len());
+    if n < 8 {
+        for (c, &i) in cls.iter_mut().zip(idx) {
+            *c = class(i);
+        }
+        return;
+    }
+    let mut x = 0;
+    loop {
+        let at = x.min(n - 8);
+        let i: &[I; 8] = idx[at..at + 8].try_into().expect("8 indices");
+        let c: &mut [u8; 8] = (&mut cls[at..at + 8]).try_into().expect("8 classes");
+        for k in 0..8 {
+            c[k] = class(i[k]);
+        }
+        if at == n - 8 {
+            break;
+        }
+        x += 8;
     }
 }
 
@@ -1673,5 +1670,74 @@ mod tests {
             let r = sg.runs();
             assert!(r.windows(2).all(|p| (p[0].y, p[0].x1) <= (p[1].y, p[1].x0)));
         }
+    }
+
+    #[test]
+    fn blobs_the_region_may_cut_are_those_whose_ring_leaves_it() {
+        // blocks of colour in random windows: a blob is marked clipped when
+        // a pixel of its box grown by one (in the frame and the crop) is
+        // outside the region, and only then (blobs over `check_side` never)
+        let lut = ColourLut::new(&Calibration::default());
+        let mut next = xorshift(4242);
+        let (w, h) = (37, 29);
+        let mut marked = [0usize; 2];
+        for _ in 0..300 {
+            // a ragged crop: each row starts and ends up to 7 px in
+            let rows: Vec<(u16, u16)> = (0..h)
+                .map(|_| ((next() % 8) as u16, w as u16 - (next() % 8) as u16))
+                .collect();
+            let bw = 2 + (next() % 6) as usize;
+            let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
+            let rgb = image(w, h, |x, y| PALETTE[pick[(y / bw) * w + x / bw]]);
+            let rects: Vec<(usize, usize, usize, usize)> = (0..1 + next() % 5)
+                .map(|_| {
+                    let (x0, y0) = ((next() % w as u64) as usize, (next() % h as u64) as usize);
+                    (
+                        x0,
+                        y0,
+                        x0 + (next() % 20) as usize,
+                        y0 + (next() % 15) as usize,
+                    )
+                })
+                .collect();
+            let check_side = 4 + (next() % 20) as u32;
+            let mut sg = Segmenter::new();
+            sg.fine(&rgb, w, h, &rows, &rects, &lut, Smoothing::Binomial3x3);
+            sg.region_blobs(w, h, &rows, 1, check_side);
+            let in_region = |x: usize, y: usize| {
+                rects.iter().any(|&(x0, y0, x1, y1)| {
+                    x / 2 >= x0 / 2
+                        && x / 2 <= x1.min(w - 1) / 2
+                        && y / 2 >= y0 / 2
+                        && y / 2 <= y1.min(h - 1) / 2
+                })
+            };
+            let in_crop = |x: usize, y: usize| x >= rows[y].0 as usize && x < rows[y].1 as usize;
+            for b in sg.blobs.iter().flatten() {
+                let (x0, y0) = (
+                    (b.x_min as usize).saturating_sub(1),
+                    (b.y_min as usize).saturating_sub(1),
+                );
+                let (x1, y1) = (
+                    (b.x_max as usize + 1).min(w - 1),
+                    (b.y_max as usize + 1).min(h - 1),
+                );
+                let ring = (x0..=x1)
+                    .flat_map(|x| [(x, y0), (x, y1)])
+                    .chain((y0..=y1).flat_map(|y| [(x0, y), (x1, y)]));
+                let want = b.width() <= check_side
+                    && b.height() <= check_side
+                    && ring
+                        .into_iter()
+                        .any(|(x, y)| in_crop(x, y) && !in_region(x, y));
+                assert_eq!(
+                    b.clipped, want,
+                    "{b:?} in {rects:?}, check_side {check_side}"
+                );
+                marked[want as usize] += 1;
+            }
+        }
+        // both kinds were seen
+        assert!(marked[0] > 50 && marked[1] > 50, "{marked:?}");
     }
 }
