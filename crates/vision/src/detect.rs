@@ -121,7 +121,17 @@ impl FrameGeometry {
                 }
             }
         }
-        let geometry = Geometry::new(&c).map_err(VisionError::Calibration)?;
+        let geometry = Geometry::new(&c).map_err(|e| {
+            VisionError::Calibration(if c.pitch.corners_px.is_none() {
+                format!(
+                    "the {width}x{height} frame is too small for a pitch outline: without \
+                     [pitch] corners_px the outline is the frame's corners, and they \
+                     coincide ({e})"
+                )
+            } else {
+                e
+            })
+        })?;
         let size_mm = c.pitch.size_mm;
         let inside = |x: usize, y: usize| {
             let p = geometry.px_to_pitch([x as f64, y as f64]);
@@ -733,6 +743,25 @@ mod tests {
         assert!((h - 43.9).abs() < 0.05, "{h}");
         assert_eq!(wrap_deg(-1e-18), 0.0);
         assert!((angle_diff_deg(359.0, 2.0) - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_frame_too_thin_for_the_default_outline_says_so() {
+        let mut d = Detector::new(&Calibration::default()).unwrap();
+        for (w, h) in [(1, 1), (7, 1), (1, 5)] {
+            let px = vec![0u8; w * h * 3];
+            let e = d
+                .detect(RgbFrame::new_checked(w, h, &px).unwrap())
+                .unwrap_err();
+            let m = e.to_string();
+            assert!(
+                m.contains(&format!("the {w}x{h} frame is too small")),
+                "{m}"
+            );
+        }
+        // a 2 x 2 frame has an outline
+        let px = vec![0u8; 12];
+        assert!(d.detect(RgbFrame::new_checked(2, 2, &px).unwrap()).is_ok());
     }
 
     /// A coarse blob of `area` pixels, `side` px square, centred at (x, y).
