@@ -101,7 +101,8 @@ pub struct PitchConfig {
     /// Floor size, mm: [x length, y width].
     pub size_mm: [f64; 2],
     /// Raw pixel positions of the floor corners: TL, TR, BR, BL. `None`:
-    /// the image corners.
+    /// the image corners. A corner may lie off the image, by at most an
+    /// image size (x in `-width..=2 width`, y in `-height..=2 height`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub corners_px: Option<[[f64; 2]; 4]>,
 }
@@ -315,6 +316,21 @@ impl Calibration {
             if cs.iter().flatten().any(|v| !v.is_finite()) {
                 return Err("pitch.corners_px must be four [x, y] finite pairs".into());
             }
+            // a corner may lie off the image (a camera that does not see
+            // the whole pitch), but not more than an image size off it:
+            // the lens model does not reach that far, and such a number
+            // is a typing slip (9000 for 900)
+            let (w, h) = (c.width as f64, c.height as f64);
+            let names = ["top-left", "top-right", "bottom-right", "bottom-left"];
+            for (p, name) in cs.iter().zip(names) {
+                if p[0] < -w || p[0] > 2.0 * w || p[1] < -h || p[1] > 2.0 * h {
+                    return Err(format!(
+                        "pitch.corners_px: the {name} corner [{}, {}] is more than an image \
+                         size off the {}x{} camera image",
+                        p[0], p[1], c.width, c.height
+                    ));
+                }
+            }
         }
         if !self.plate.heading_offset_deg.is_finite() {
             return Err("plate.heading_offset_deg must be finite".into());
@@ -467,6 +483,16 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("corners_px"), "{e}");
+        // a corner more than an image size off the image (the default
+        // camera is 640 x 480); one a little off it is fine
+        let corners =
+            |tr: &str| format!("[pitch]\ncorners_px = [[-20,-20],{tr},[660,500],[-20,500]]\n");
+        let e = Calibration::from_toml_str(&corners("[9000,0]"), "f.toml").unwrap_err();
+        assert!(e.to_string().contains("top-right corner [9000, 0]"), "{e}");
+        assert!(Calibration::from_toml_str(&corners("[1280,0]"), "f.toml").is_ok());
+        assert!(Calibration::from_toml_str(&corners("[1281,0]"), "f.toml").is_err());
+        assert!(Calibration::from_toml_str(&corners("[660,-480]"), "f.toml").is_ok());
+        assert!(Calibration::from_toml_str(&corners("[660,-481]"), "f.toml").is_err());
         let e = Calibration::from_toml_str(
             "[colours.red]\nmin = [300, 0, 0]\nmax = [1, 1, 1]\n",
             "f.toml",
