@@ -1453,6 +1453,27 @@ mod tests {
     }
 
     /// A xorshift sequence from `seed` (not 0).
+    /// `n` rectangles (inclusive), each corner in the `w x h` frame, up to
+    /// `dx x dy` more to the right and down (they may pass the frame).
+    fn random_rects(
+        next: &mut impl FnMut() -> u64,
+        n: usize,
+        (w, h): (usize, usize),
+        (dx, dy): (u64, u64),
+    ) -> Vec<(usize, usize, usize, usize)> {
+        (0..n)
+            .map(|_| {
+                let (x0, y0) = ((next() % w as u64) as usize, (next() % h as u64) as usize);
+                (
+                    x0,
+                    y0,
+                    x0 + (next() % dx) as usize,
+                    y0 + (next() % dy) as usize,
+                )
+            })
+            .collect()
+    }
+
     fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
         move || {
             x ^= x << 13;
@@ -1554,17 +1575,7 @@ mod tests {
             let rows: Vec<(u16, u16)> = (0..h)
                 .map(|y| (if y % 3 == 1 { 3 } else { 0 }, w as u16))
                 .collect();
-            let rects: Vec<(usize, usize, usize, usize)> = (0..12)
-                .map(|_| {
-                    let (x0, y0) = ((next() % w as u64) as usize, (next() % h as u64) as usize);
-                    (
-                        x0,
-                        y0,
-                        x0 + (next() % 70) as usize,
-                        y0 + (next() % 50) as usize,
-                    )
-                })
-                .collect();
+            let rects = random_rects(&mut next, 12, (w, h), (70, 50));
             let mut wide = Segmenter::new();
             let mut base = Segmenter::new();
             base.set_wide_vectors(false);
@@ -1689,17 +1700,8 @@ mod tests {
             let bw = 2 + (next() % 6) as usize;
             let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
             let rgb = image(w, h, |x, y| PALETTE[pick[(y / bw) * w + x / bw]]);
-            let rects: Vec<(usize, usize, usize, usize)> = (0..1 + next() % 5)
-                .map(|_| {
-                    let (x0, y0) = ((next() % w as u64) as usize, (next() % h as u64) as usize);
-                    (
-                        x0,
-                        y0,
-                        x0 + (next() % 20) as usize,
-                        y0 + (next() % 15) as usize,
-                    )
-                })
-                .collect();
+            let n = 1 + (next() % 5) as usize;
+            let rects = random_rects(&mut next, n, (w, h), (20, 15));
             let check_side = 4 + (next() % 20) as u32;
             let mut sg = Segmenter::new();
             sg.fine(&rgb, w, h, &rows, &rects, &lut, Smoothing::Binomial3x3);
