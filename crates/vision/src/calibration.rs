@@ -321,8 +321,7 @@ impl Calibration {
             // the lens model does not reach that far, and such a number
             // is a typing slip (9000 for 900)
             let (w, h) = (c.width as f64, c.height as f64);
-            let names = ["top-left", "top-right", "bottom-right", "bottom-left"];
-            for (p, name) in cs.iter().zip(names) {
+            for (p, name) in cs.iter().zip(CORNER_NAMES) {
                 if p[0] < -w || p[0] > 2.0 * w || p[1] < -h || p[1] > 2.0 * h {
                     return Err(format!(
                         "pitch.corners_px: the {name} corner [{}, {}] is more than an image \
@@ -408,6 +407,9 @@ pub fn write_atomic(path: &Path, contents: &[u8], backup: bool) -> std::io::Resu
     }
     result
 }
+
+/// The pitch corners in `corners_px` order.
+pub const CORNER_NAMES: [&str; 4] = ["top-left", "top-right", "bottom-right", "bottom-left"];
 
 /// Precomputed camera model and pixel <-> pitch maps for one calibration.
 #[derive(Clone, Debug)]

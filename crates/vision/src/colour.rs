@@ -68,7 +68,20 @@ const LUT_SIZE: usize = 1 << (3 * LUT_BITS);
 /// Table index of a colour given by its bins (each below `1 << LUT_BITS`).
 #[inline(always)]
 fn bin_index(r: usize, g: usize, b: usize) -> usize {
-    ((r << (2 * LUT_BITS)) | (g << LUT_BITS) | b) & (LUT_SIZE - 1)
+    table_index(r as u32, g as u32, b as u32) as usize & (LUT_SIZE - 1)
+}
+
+/// [`bin_index`] in 32 bits (no mask: bins below `1 << LUT_BITS` give an
+/// index below `LUT_SIZE`).
+#[inline(always)]
+fn table_index(r: u32, g: u32, b: u32) -> u32 {
+    (r << (2 * LUT_BITS)) | (g << LUT_BITS) | b
+}
+
+/// Coarse table index of a colour: 5 bits a channel.
+#[inline(always)]
+fn coarse_bin_index(r: u8, g: u8, b: u8) -> u16 {
+    (((r >> 3) as u16) << 10) | (((g >> 3) as u16) << 5) | (b >> 3) as u16
 }
 /// Table indices of the colours `bins` holds as table bins, three bytes a
 /// colour (see [`ColourLut::classify_index`]); one index per whole colour,
@@ -76,7 +89,7 @@ fn bin_index(r: usize, g: usize, b: usize) -> usize {
 #[inline(always)]
 pub fn bins_index(bins: &[u8], out: &mut [u32]) {
     for (o, p) in out.iter_mut().zip(bins.chunks_exact(3)) {
-        *o = ((p[0] as u32) << (2 * LUT_BITS)) | ((p[1] as u32) << LUT_BITS) | p[2] as u32;
+        *o = table_index(p[0] as u32, p[1] as u32, p[2] as u32);
     }
 }
 /// Coarse table indices (see [`ColourLut::classify_coarse`]) of the
@@ -85,7 +98,7 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
 #[inline(always)]
 pub fn coarse_index<const STRIDE: usize>(rgb: &[u8], out: &mut [u16]) {
     for (o, p) in out.iter_mut().zip(rgb.chunks_exact(STRIDE)) {
-        *o = (((p[0] >> 3) as u16) << 10) | (((p[1] >> 3) as u16) << 5) | (p[2] >> 3) as u16;
+        *o = coarse_bin_index(p[0], p[1], p[2]);
     }
 }
 /// Bits a channel value is shifted right by to give its table bin.
@@ -267,8 +280,7 @@ impl ColourLut {
     /// the classes of most colours of its 8 x 8 x 8 bin.
     #[inline(always)]
     pub fn classify_coarse(&self, r: u8, g: u8, b: u8) -> u8 {
-        let i = ((r as usize >> 3) << 10) | ((g as usize >> 3) << 5) | (b as usize >> 3);
-        self.coarse[i & (COARSE_SIZE - 1)]
+        self.classify_coarse_index(coarse_bin_index(r, g, b))
     }
 
     /// Class mask of a colour given by its coarse table index (see
@@ -276,13 +288,6 @@ impl ColourLut {
     #[inline(always)]
     pub fn classify_coarse_index(&self, i: u16) -> u8 {
         self.coarse[i as usize & (COARSE_SIZE - 1)]
-    }
-
-    /// Class mask of a colour given by its table bins (each channel's
-    /// value `>> SHIFT`, below `1 << LUT_BITS`).
-    #[inline(always)]
-    pub fn classify_bins(&self, r: u8, g: u8, b: u8) -> u8 {
-        self.table[bin_index(r as usize, g as usize, b as usize)]
     }
 
     /// Class mask of a colour given by its table index (see
@@ -293,8 +298,9 @@ impl ColourLut {
     }
 
     /// The stricter marker levels of a colour given by its table bins
-    /// (see [`ColourLut::classify_bins`]): bit `k` for pink's level
-    /// `k + 1`, bit `4 + k` for green's ([`reseg_levels`]).
+    /// (each channel's value `>> SHIFT`, below `1 << LUT_BITS`): bit `k`
+    /// for pink's level `k + 1`, bit `4 + k` for green's
+    /// ([`reseg_levels`]).
     #[inline(always)]
     pub fn levels_bins(&self, r: u8, g: u8, b: u8) -> u8 {
         self.levels[bin_index(r as usize, g as usize, b as usize)]

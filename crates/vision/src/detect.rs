@@ -553,6 +553,14 @@ fn windows(
     // how far outside its markers' centroids a centre's coarse centroid
     // can be (both are a little off)
     let amid_tol = 0.25 * dd + 2.0;
+    // a marker close enough to team-colour blob `o` to be one of its
+    // plate's dots (coarse centroids, within 1.9 spacings)
+    let near = |o: &Blob, m: &Blob| {
+        let (dx, dy) = (m.cx - o.cx, m.cy - o.cy);
+        dx.abs() <= half + 2.0
+            && dy.abs() <= half + 2.0
+            && dx * dx + dy * dy <= marker_reach.powi(2)
+    };
     // the team-colour blobs given a plate window, with whether they are
     // amid their markers (see below)
     let mut plates: Vec<(&Blob, bool)> = Vec::new();
@@ -568,14 +576,9 @@ fn windows(
             if !big {
                 // a plate needs two marker dots at least (or one blob of
                 // two merged ones) within 1.9 spacings of its centre
-                let near = |m: &&&Blob| {
-                    let (dx, dy) = (m.cx - b.cx, m.cy - b.cy);
-                    dx.abs() <= half + 2.0
-                        && dy.abs() <= half + 2.0
-                        && dx * dx + dy * dy <= marker_reach.powi(2)
-                };
+                let near_b = |m: &&&Blob| near(b, m);
                 let (x0, x1) = (b.cx - half - 2.0, b.cx + half + 2.0);
-                let (n, area, bx) = within_x(x0, x1).iter().filter(near).fold(
+                let (n, area, bx) = within_x(x0, x1).iter().filter(near_b).fold(
                     (
                         0,
                         0.0,
@@ -598,7 +601,8 @@ fn windows(
                 );
                 // or one, with two marker specks: in dim light a plate's
                 // smaller dots can fall below the coarse marker size
-                let with_specks = n == 1 && in_x(&specks, x0, x1).iter().filter(near).count() >= 2;
+                let with_specks =
+                    n == 1 && in_x(&specks, x0, x1).iter().filter(near_b).count() >= 2;
                 if n >= 2 || area >= merged_pair || with_specks {
                     // amid three markers or more: within their centroids'
                     // box, as a plate's centre is within its corners'
@@ -651,12 +655,6 @@ fn windows(
     // sees that plate's markers but is not amid them: it gets no window of
     // its own when a blob amid them has every marker near it as near
     let near_all = |a: &Blob, b: &Blob| {
-        let near = |o: &Blob, m: &Blob| {
-            let (dx, dy) = (m.cx - o.cx, m.cy - o.cy);
-            dx.abs() <= half + 2.0
-                && dy.abs() <= half + 2.0
-                && dx * dx + dy * dy <= marker_reach.powi(2)
-        };
         within_x(b.cx - half - 2.0, b.cx + half + 2.0)
             .iter()
             .filter(|m| near(b, m))

@@ -1452,7 +1452,6 @@ mod tests {
         }
     }
 
-    /// A xorshift sequence from `seed` (not 0).
     /// `n` rectangles (inclusive), each corner in the `w x h` frame, up to
     /// `dx x dy` more to the right and down (they may pass the frame).
     fn random_rects(
@@ -1474,6 +1473,7 @@ mod tests {
             .collect()
     }
 
+    /// A xorshift sequence from `seed` (not 0).
     fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
         move || {
             x ^= x << 13;

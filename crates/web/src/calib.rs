@@ -211,7 +211,7 @@ impl CalibrationSession {
                 || *x > w - 1.0
                 || *y > h - 1.0
             {
-                let name = ["top-left", "top-right", "bottom-right", "bottom-left"][i];
+                let name = vision::calibration::CORNER_NAMES[i];
                 return Err(CalibError::BadRequest(format!(
                     "{name} corner ({x}, {y}) is off the {w}x{h} image"
                 )));
