@@ -61,20 +61,14 @@ fn main() {
     let (mut truth_n, mut miss_n) = (0u64, 0u64);
     const BINS: [f64; 6] = [0.0, 0.05, 0.1, 0.2, 0.5, 1.0];
     let mut bins = [[0u64; 2]; 6];
-    let (mut hidden_frames, mut body_only) = (0u64, 0u64);
+    let mut hidden_frames = 0u64;
     while game.step_frame().is_some() {
         let truth = game.truth().clone();
         let d = game.detections().clone();
         let scene: Scene = game.sim().scene();
-        let hidden = runner::stats::hidden_dot_shares(&scene, config.render.draw_chassis);
-        let by_plates = runner::stats::hidden_dot_shares(&scene, false);
+        let hidden = runner::stats::hidden_dot_shares(&scene);
         let lim = runner::stats::HIDDEN_DOT_SHARE;
         hidden_frames += hidden.iter().any(|h| *h > lim) as u64;
-        body_only += hidden
-            .iter()
-            .zip(&by_plates)
-            .filter(|(h, p)| **h > lim && **p <= lim)
-            .count() as u64;
         for (i, t) in truth.robots.iter().enumerate() {
             truth_n += 1;
             let bin = BINS.iter().position(|b| hidden[i] <= *b).unwrap();
@@ -232,9 +226,7 @@ fn main() {
         100.0 * (1.0 - miss_n as f64 / truth_n as f64),
         s.vision.robot_detection_rate
     );
-    println!(
-        "{hidden_frames} frames with a hidden plate; {body_only} robot-frames hidden only by chassis/arms"
-    );
+    println!("{hidden_frames} frames with a hidden plate");
     println!("largest hidden share of a dot (computed): robot-frames, found");
     for (k, b) in bins.iter().enumerate() {
         let lo = if k == 0 { -1.0 } else { BINS[k - 1] };

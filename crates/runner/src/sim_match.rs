@@ -503,7 +503,7 @@ impl Match {
             .find(|r| self.sim.physics().is_holding(r.body))
             .map(|r| r.team);
         // robots whose plate another robot partly hides are not expected
-        let hidden = hidden_dot_shares(&self.sim.scene(), self.config.render.draw_chassis);
+        let hidden = hidden_dot_shares(&self.sim.scene());
         self.totals
             .detection
             .add_frame(&self.truth, &self.detections, holder.is_some(), &hidden);

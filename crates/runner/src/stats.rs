@@ -74,15 +74,13 @@ pub const HIDDEN_DOT_SHARE: f64 = 0.05;
 
 /// Per robot of `scene` (in its order, which is the truth's and the
 /// renderer's drawing order): the largest share of one of its five plate
-/// dots that robots drawn after it cover, 0 to 1. The shapes are the
-/// renderer's (`sim::render`, `draw_robot`): the plate square, and with
-/// `draw_chassis` the chassis box (90 mm behind to 50 mm ahead, 72 mm
-/// either side) and the grabber arms. The physics' robot-robot contacts are
-/// the chassis only, whose front face is 50 mm ahead of the centre, while
-/// the plate reaches 67.5 mm: two robots face to face can overlap their
-/// plates by up to 35 mm, and the later one drawn hides the other's front
-/// dots. Sampled on a 2.5 mm grid over each dot.
-pub fn hidden_dot_shares(scene: &Scene, draw_chassis: bool) -> Vec<f64> {
+/// dots that the plates of robots drawn after it cover, 0 to 1. The
+/// renderer (`sim::render`) draws every chassis and grabber arm under
+/// every plate, so only plates hide dots; the physics' plates meet plate
+/// to plate, so they overlap only by the few mm a contact gives (the
+/// plate reaches 67.5 mm ahead of the centre, the chassis 50 mm).
+/// Sampled on a 2.5 mm grid over each dot.
+pub fn hidden_dot_shares(scene: &Scene) -> Vec<f64> {
     let n = scene.robots.len();
     (0..n)
         .map(|i| {
@@ -120,7 +118,7 @@ pub fn hidden_dot_shares(scene: &Scene, draw_chassis: bool) -> Vec<f64> {
                         let (u, v) = (du + pu, dv + pv);
                         let p = [r.mm[0] + u * c - v * s, r.mm[1] + u * s + v * c];
                         all += 1;
-                        hidden += later.iter().any(|o| covers(o, p, draw_chassis)) as u32;
+                        hidden += later.iter().any(|o| covers(o, p)) as u32;
                     }
                 }
                 worst = worst.max(hidden as f64 / all.max(1) as f64);
@@ -130,23 +128,14 @@ pub fn hidden_dot_shares(scene: &Scene, draw_chassis: bool) -> Vec<f64> {
         .collect()
 }
 
-/// Does robot `o` (as the renderer draws it) cover pitch point `p`?
-fn covers(o: &sim::SceneRobot, p: [f64; 2], draw_chassis: bool) -> bool {
+/// Does robot `o`'s plate (as the renderer draws it) cover pitch point `p`?
+fn covers(o: &sim::SceneRobot, p: [f64; 2]) -> bool {
     let (dx, dy) = (p[0] - o.mm[0], p[1] - o.mm[1]);
     let (c, s) = (o.heading.cos(), o.heading.sin());
     let u = dx * c + dy * s;
     let v = -dx * s + dy * c;
     let half = plate::SIDE_MM / 2.0;
-    if u.abs() <= half && v.abs() <= half {
-        return true;
-    }
-    if !draw_chassis {
-        return false;
-    }
-    let body = (u + 20.0).abs() <= 70.0 && v.abs() <= 72.0;
-    let arm_v = 80.0 * (0.6 + 0.4 * o.grabber_opening.clamp(0.0, 1.0) as f64);
-    let arm = (u - 70.0).abs() <= 20.0 && (v.abs() - arm_v).abs() <= 8.0;
-    body || arm
+    u.abs() <= half && v.abs() <= half
 }
 
 impl DetectionCounts {
@@ -592,14 +581,11 @@ mod tests {
         };
         // chassis front faces touching: the blue plate (drawn last) covers
         // about half of each yellow front dot
-        let h = hidden_dot_shares(&scene(100.0), false);
+        let h = hidden_dot_shares(&scene(100.0));
         assert!(h[0] > 0.3 && h[0] < 0.7 && h[1] == 0.0, "{h:?}");
-        // plates edge to edge: nothing hidden
-        assert_eq!(hidden_dot_shares(&scene(136.0), false), vec![0.0, 0.0]);
-        // but the renderer draws the later robot's grabber arms (40 mm
-        // ahead of its chassis) over the earlier plate's front dots
-        let h = hidden_dot_shares(&scene(136.0), true);
-        assert!(h[0] > 0.05 && h[1] == 0.0, "{h:?}");
+        // plates edge to edge: nothing hidden (the later robot's grabber
+        // arms reach over the earlier plate, but are drawn under it)
+        assert_eq!(hidden_dot_shares(&scene(136.0)), vec![0.0, 0.0]);
         // a hidden robot is counted apart
         let mut c = DetectionCounts::default();
         c.add_frame(&truth(), &Detections::default(), false, &[0.5]);

@@ -304,13 +304,15 @@ struct RobotBody {
     pending_kick: Option<f32>,
 }
 
-/// Collision groups: grabbers touch the ball and the walls, not robots.
+/// Collision groups: grabbers touch the ball and the walls, not robots;
+/// plates touch only other plates.
 mod groups {
     use rapier2d::prelude::{Group, InteractionGroups, InteractionTestMode};
     const BALL: Group = Group::GROUP_1;
     const WALL: Group = Group::GROUP_2;
     const CHASSIS: Group = Group::GROUP_3;
     const GRABBER: Group = Group::GROUP_4;
+    const PLATE: Group = Group::GROUP_5;
     pub fn ball() -> InteractionGroups {
         InteractionGroups::new(BALL, Group::ALL, InteractionTestMode::And)
     }
@@ -322,6 +324,11 @@ mod groups {
     }
     pub fn grabber() -> InteractionGroups {
         InteractionGroups::new(GRABBER, BALL.union(WALL), InteractionTestMode::And)
+    }
+    /// The plate on top of a robot: it overhangs the chassis front (over
+    /// the mouth, above the ball) and meets only other robots' plates.
+    pub fn plate() -> InteractionGroups {
+        InteractionGroups::new(PLATE, PLATE, InteractionTestMode::And)
     }
 }
 
@@ -426,7 +433,8 @@ impl Physics {
             .build();
         let (body, _) = self.world.insert(body, chassis);
         // the grabber arms either side of the mouth touch the ball and the
-        // walls, not other robots (robot-robot contacts are chassis only)
+        // walls, not other robots (robots meet chassis to chassis or plate
+        // to plate)
         let arm_half_len = (half - front_face(p)) / 2.0;
         let arms: Vec<(Pose, SharedShape)> = [-1.0f32, 1.0]
             .iter()
@@ -444,6 +452,15 @@ impl Physics {
             .collision_groups(groups::grabber())
             .build();
         self.world.insert_collider(arms, Some(body));
+        // the plate: two robots meet plate to plate where it overhangs
+        let plate_half = (crate::render::plate::SIDE_MM as f32) * MM / 2.0;
+        let plate = ColliderBuilder::cuboid(plate_half, plate_half)
+            .density(0.0)
+            .restitution(self.params.robot_restitution)
+            .friction(self.params.friction)
+            .collision_groups(groups::plate())
+            .build();
+        self.world.insert_collider(plate, Some(body));
         // closed grabbers form a bar across the mouth
         let bar = ColliderBuilder::cuboid(0.006, half - 0.02)
             .translation(Vector::new(half - 0.006, 0.0))

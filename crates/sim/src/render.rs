@@ -407,8 +407,32 @@ impl Renderer {
                 pitch_mm: b,
             });
         }
-        for r in &scene.robots {
-            self.draw_robot(r, out);
+        // every chassis under every plate: plates are on top of the
+        // robots, so arms reaching under a neighbour's plate do not hide
+        // it. A robot that no other comes near is drawn in one pass.
+        let near = |i: usize| {
+            let a = &scene.robots[i];
+            scene.robots.iter().enumerate().any(|(j, b)| {
+                j != i
+                    && (a.mm[0] - b.mm[0]).abs() < 2.0 * DRAW_REACH_MM
+                    && (a.mm[1] - b.mm[1]).abs() < 2.0 * DRAW_REACH_MM
+            })
+        };
+        let chassis = self.params.draw_chassis;
+        if chassis {
+            for (i, r) in scene.robots.iter().enumerate() {
+                if near(i) {
+                    self.draw_robot(r, Layer::Chassis, out);
+                }
+            }
+        }
+        for (i, r) in scene.robots.iter().enumerate() {
+            let layer = if chassis && !near(i) {
+                Layer::Both
+            } else {
+                Layer::Plate
+            };
+            self.draw_robot(r, layer, out);
             truth.robots.push(self.robot_truth(r));
         }
         if !self.noise.is_empty() {
@@ -472,8 +496,8 @@ impl Renderer {
         ))
     }
 
-    fn draw_robot(&self, r: &crate::scene::SceneRobot, out: &mut [u8]) {
-        let Some((x0, y0, x1, y1)) = self.bbox(r.mm, 135.0) else {
+    fn draw_robot(&self, r: &crate::scene::SceneRobot, layer: Layer, out: &mut [u8]) {
+        let Some((x0, y0, x1, y1)) = self.bbox(r.mm, DRAW_REACH_MM) else {
             return;
         };
         let c = &self.colours;
@@ -512,7 +536,7 @@ impl Renderer {
                 let o = i * 3;
                 let mut col = [out[o] as f32, out[o + 1] as f32, out[o + 2] as f32];
                 let mut any = false;
-                if self.params.draw_chassis {
+                if layer != Layer::Plate {
                     // chassis (mostly under the plate), grabber arms in front
                     // (the physics' chassis: 90 mm behind to 50 mm ahead of the centre)
                     let body = sd_box(u + 20.0, v, 70.0, 72.0);
@@ -525,7 +549,7 @@ impl Renderer {
                     }
                 }
                 let a = cov(sd_box(u, v, half_plate, half_plate));
-                if a > 0.0 {
+                if layer != Layer::Chassis && a > 0.0 {
                     blend(&mut col, c.plate, a);
                     any = true;
                     let a = cov((u * u + v * v).sqrt() - rc);
@@ -586,6 +610,19 @@ impl Renderer {
 }
 
 const NOISE_SLACK: usize = 4096;
+
+/// What of a robot [`Renderer::draw_robot`] draws: the chassis and grabber
+/// arms, the plate on top, or both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layer {
+    Chassis,
+    Plate,
+    Both,
+}
+
+/// How far from its centre a robot is drawn, mm (its box's half side;
+/// arms and the soft edge are within it).
+const DRAW_REACH_MM: f64 = 135.0;
 
 /// Degrees into [0, 360) (`rem_euclid` alone can round up to 360.0).
 fn wrap_deg(d: f64) -> f64 {

@@ -260,3 +260,37 @@ fn bad_physics_parameters_are_named() {
     bad.robot.slip = 0.9;
     assert!(Physics::new(bad, 0).err().unwrap().contains("slip"));
 }
+
+#[test]
+fn robots_driven_head_on_meet_plate_to_plate() {
+    // the chassis ends 50 mm ahead of the centre, the plate 67.5 mm: two
+    // robots nose to nose stop with their plates touching, not overlapping
+    let mut p = Physics::new(PhysicsParams::default(), 4).unwrap();
+    // the ball out of the way
+    p.place_ball([300.0, 2000.0], [0.0, 0.0]);
+    let a = p.add_robot(Pose2d {
+        mm: [1200.0, 1100.0],
+        heading: 0.0,
+    });
+    let b = p.add_robot(Pose2d {
+        mm: [1800.0, 1100.0],
+        heading: std::f64::consts::PI,
+    });
+    for i in [a, b] {
+        p.set_actuators(
+            i,
+            Actuators {
+                motors: [200, 200],
+                ..Default::default()
+            },
+        );
+    }
+    run(&mut p, 2.0);
+    let d = dist(p.robot_pose(a).mm, p.robot_pose(b).mm);
+    // (contacts give a few mm under motors pushing on)
+    assert!(d >= 135.0 - 6.0, "plates overlap: centres {d:.1} mm apart");
+    assert!(
+        d < 160.0,
+        "the robots did not meet: centres {d:.1} mm apart"
+    );
+}

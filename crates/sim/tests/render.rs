@@ -236,3 +236,48 @@ fn bad_render_parameters_are_errors() {
         assert!(Renderer::new(p).is_err());
     }
 }
+
+#[test]
+fn a_robots_arms_do_not_hide_a_neighbours_plate() {
+    // robot a's open right arm (50-90 mm ahead, 80 mm aside) reaches under
+    // b's plate: plates are on top, so the order the robots are drawn in
+    // changes nothing, and b's plate is what it is alone
+    let r = |mm, deg: f64, team, role| SceneRobot {
+        team,
+        role,
+        mm,
+        heading: deg.to_radians(),
+        grabber_opening: 1.0,
+    };
+    let a = r([1000.0, 1000.0], 0.0, Team::Yellow, Role::Pink);
+    let b = r([1150.0, 1080.0], 90.0, Team::Blue, Role::Green);
+    let mut rd = Renderer::new(quiet()).unwrap();
+    let ab = rd.render(&Scene {
+        robots: vec![a, b],
+        ball: None,
+    });
+    let ba = rd.render(&Scene {
+        robots: vec![b, a],
+        ball: None,
+    });
+    assert_eq!(ab.0, ba.0, "the drawing order shows");
+    let alone = rd.render(&Scene {
+        robots: vec![b],
+        ball: None,
+    });
+    // b's plate: pixels within 60 mm of its centre (its square is 135 mm)
+    let px = ab.1.robots[1].px;
+    let w = 640usize;
+    let mm_per_px = 3000.0 / 500.0;
+    let reach = (60.0 / mm_per_px) as i64;
+    let mut compared = 0;
+    for dy in -reach..=reach {
+        for dx in -reach..=reach {
+            let (x, y) = (px[0].round() as i64 + dx, px[1].round() as i64 + dy);
+            let o = (y as usize * w + x as usize) * 3;
+            assert_eq!(ab.0[o..o + 3], alone.0[o..o + 3], "b's plate at ({x}, {y})");
+            compared += 1;
+        }
+    }
+    assert!(compared > 100);
+}
