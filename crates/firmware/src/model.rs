@@ -3,7 +3,7 @@
 //! serial output. `no_std`, for tests, the CLI and benchmarks; the simulator
 //! has its own physics.
 
-use crate::hardware::{GrabberMotion, Hardware};
+use crate::hardware::{Event, GrabberMotion, Hardware};
 
 /// Physical parameters; every field documents its default.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -174,5 +174,39 @@ impl Hardware for ModelRobot {
         self.serial[self.serial_len..self.serial_len + n].copy_from_slice(&bytes[..n]);
         self.serial_len += n;
         self.serial_dropped += bytes.len() - n;
+    }
+}
+
+/// Hardware `hw` with every [`Event`] the firmware reports also added to
+/// `events` (any [`Extend`], e.g. a `Vec<Event>` on the host): traces and
+/// tests see what happened, `hw` does the rest.
+#[derive(Debug, Clone, Default)]
+pub struct Recorded<H, E> {
+    pub hw: H,
+    pub events: E,
+}
+
+impl<H: Hardware, E: Extend<Event>> Hardware for Recorded<H, E> {
+    fn set_motors(&mut self, left: i16, right: i16) {
+        self.hw.set_motors(left, right)
+    }
+    fn brake(&mut self) {
+        self.hw.brake()
+    }
+    fn encoders(&mut self) -> [i32; 2] {
+        self.hw.encoders()
+    }
+    fn set_kicker(&mut self, on: bool) {
+        self.hw.set_kicker(on)
+    }
+    fn set_grabbers(&mut self, motion: GrabberMotion) {
+        self.hw.set_grabbers(motion)
+    }
+    fn serial_write(&mut self, bytes: &[u8]) {
+        self.hw.serial_write(bytes)
+    }
+    fn event(&mut self, event: Event) {
+        self.hw.event(event);
+        self.events.extend(core::iter::once(event));
     }
 }

@@ -1,39 +1,12 @@
 //! Behaviour of the firmware core on the host model robot.
 
 use firmware::command::op;
-use firmware::model::{ModelParams, ModelRobot};
-use firmware::{Config, Event, Firmware, GrabberMotion, Hardware, Outcome, QUEUE_CAPACITY};
+use firmware::model::{ModelParams, ModelRobot, Recorded};
+use firmware::{Config, Event, Firmware, GrabberMotion, Outcome, QUEUE_CAPACITY};
 use protocol::{DataRepr, DeviceId, Instruction, Packet, Program, trim_line_end};
 
 /// The model robot plus a record of events.
-struct Rig {
-    robot: ModelRobot,
-    events: Vec<Event>,
-}
-
-impl Hardware for Rig {
-    fn set_motors(&mut self, l: i16, r: i16) {
-        self.robot.set_motors(l, r)
-    }
-    fn brake(&mut self) {
-        self.robot.brake()
-    }
-    fn encoders(&mut self) -> [i32; 2] {
-        self.robot.encoders()
-    }
-    fn set_kicker(&mut self, on: bool) {
-        self.robot.set_kicker(on)
-    }
-    fn set_grabbers(&mut self, m: GrabberMotion) {
-        self.robot.set_grabbers(m)
-    }
-    fn serial_write(&mut self, b: &[u8]) {
-        self.robot.serial_write(b)
-    }
-    fn event(&mut self, e: Event) {
-        self.events.push(e)
-    }
-}
+type Rig = Recorded<ModelRobot, Vec<Event>>;
 
 struct Sim {
     fw: Firmware,
@@ -45,8 +18,8 @@ impl Sim {
     fn new(config: Config) -> Self {
         Sim {
             fw: Firmware::new(config),
-            hw: Rig {
-                robot: ModelRobot::new(ModelParams::default()),
+            hw: Recorded {
+                hw: ModelRobot::new(ModelParams::default()),
                 events: Vec::new(),
             },
             now: 0,
@@ -78,7 +51,7 @@ impl Sim {
     fn run_until(&mut self, t: u32) {
         while self.now < t {
             self.now += 1;
-            self.hw.robot.advance(1);
+            self.hw.hw.advance(1);
             self.fw.poll(self.now, &mut self.hw);
         }
     }
@@ -132,7 +105,7 @@ fn acks_valid_packets_with_the_packets_checksum() {
     let p = Packet::new_checked(trim_line_end(&line)).unwrap();
     let ck = p.checksum();
     let expected = [b'c', b'$', ck[0], ck[1], b'\r', b'\n'];
-    assert_eq!(s.hw.robot.serial(), &expected);
+    assert_eq!(s.hw.hw.serial(), &expected);
     assert!(s.hw.events.contains(&Event::AckSent {
         now_ms: 0,
         target: b'c',
@@ -147,7 +120,7 @@ fn ignores_packets_for_others_and_garbage() {
     for &b in b"garbage\r\n2$AA\r\n" {
         s.fw.on_byte(b, 0, &mut s.hw);
     }
-    assert!(s.hw.robot.serial().is_empty());
+    assert!(s.hw.hw.serial().is_empty());
     assert!(s.fw.queue().is_empty());
     assert_eq!(s.fw.receiver_stats().not_for_us, 2);
 }
@@ -177,8 +150,8 @@ fn kick_runs_uninterruptible_sequence_then_nop() {
     assert_eq!(started[2].0, 450);
     assert_eq!(started[3].0, 650);
     assert!(s.ended().iter().all(|e| e.1 == Outcome::Done));
-    assert!(!s.hw.robot.kicker());
-    assert_eq!(s.hw.robot.grabbers(), GrabberMotion::Stop);
+    assert!(!s.hw.hw.kicker());
+    assert_eq!(s.hw.hw.grabbers(), GrabberMotion::Stop);
 }
 
 #[test]
@@ -203,10 +176,10 @@ fn empty_program_cancels_interruptible_commands() {
     let mut s = Sim::new(robot2());
     s.send(&[Instruction::Move(2000)]);
     s.run_until(300);
-    assert!(s.hw.robot.motors()[0] > 0);
+    assert!(s.hw.hw.motors()[0] > 0);
     s.send(&[]);
     assert!(s.fw.queue().is_empty());
-    assert!(s.hw.robot.braking());
+    assert!(s.hw.hw.braking());
     assert_eq!(s.ended(), [(300, Outcome::Replaced)]);
 }
 
@@ -218,13 +191,13 @@ fn move_finishes_on_odometry_near_target() {
         s.run_until(4000);
         let (t_end, outcome) = s.ended()[0];
         assert_eq!(outcome, Outcome::Done, "move {d}");
-        let err = s.hw.robot.distance_mm() - f64::from(d);
+        let err = s.hw.hw.distance_mm() - f64::from(d);
         println!("move {d}: {err:.2} mm off, ended at {t_end} ms");
         // README: within 2 mm of a 50 to 500 mm move (at most 1.6 measured).
         assert!(err.abs() < 2.0, "move {d}: ended {err:.2} mm off");
         // A profile, not a bang-bang: 300 mm at up to 1 m/s takes > 0.3 s.
         assert!(t_end as f64 > f64::from(d.unsigned_abs()) / 1.0 * 0.9);
-        assert!(s.hw.robot.heading_arcmin().abs() < 30.0);
+        assert!(s.hw.hw.heading_arcmin().abs() < 30.0);
     }
 }
 
@@ -234,14 +207,14 @@ fn spin_turns_clockwise_by_arcminutes() {
     s.send(&[Instruction::Spin(5400)]); // 90 degrees clockwise
     s.run_until(4000);
     assert_eq!(s.ended()[0].1, Outcome::Done);
-    let err = s.hw.robot.heading_arcmin() - 5400.0;
+    let err = s.hw.hw.heading_arcmin() - 5400.0;
     println!(
         "spin 5400: {err:.1} arc-minutes off, ended at {} ms",
         s.ended()[0].0
     );
     // README: within 45 arc-minutes of a 90 degree spin (41.9 measured).
     assert!(err.abs() < 45.0, "spin ended {err:.1} arc-minutes off");
-    assert!(s.hw.robot.distance_mm().abs() < 5.0);
+    assert!(s.hw.hw.distance_mm().abs() < 5.0);
 }
 
 #[test]
@@ -249,8 +222,8 @@ fn speed_scales_motor_output_and_zero_speed_times_out() {
     let mut s = Sim::new(robot2());
     s.send(&[Instruction::Speed(100), Instruction::Move(1000)]);
     s.run_until(200);
-    assert!(s.hw.robot.motors()[0] <= 100);
-    assert!(s.hw.robot.motors()[0] > 50);
+    assert!(s.hw.hw.motors()[0] <= 100);
+    assert!(s.hw.hw.motors()[0] > 50);
     let mut s = Sim::new(robot2());
     s.send(&[Instruction::Speed(0), Instruction::Move(10)]);
     s.run_until(20_000);
@@ -263,9 +236,9 @@ fn brake_then_release() {
     let mut s = Sim::new(robot2());
     s.send(&[Instruction::Brake(100)]);
     s.run_until(50);
-    assert!(s.hw.robot.braking());
+    assert!(s.hw.hw.braking());
     s.run_until(200);
-    assert!(!s.hw.robot.braking());
+    assert!(!s.hw.hw.braking());
 }
 
 fn error_frames(serial: &[u8]) -> Vec<Vec<u8>> {
@@ -293,10 +266,7 @@ fn full_queue_refuses_program_with_error_packet() {
     let free = QUEUE_CAPACITY - keep;
     // 13 close = 65 commands > 60 free.
     s.send(&[Instruction::CloseGrabbers; 13]);
-    assert_eq!(
-        error_frames(s.hw.robot.serial()),
-        [vec![0x01, 65, free as u8]]
-    );
+    assert_eq!(error_frames(s.hw.hw.serial()), [vec![0x01, 65, free as u8]]);
     assert_eq!(s.fw.stats().refused, 1);
     // The queue is untouched.
     assert_eq!(s.fw.queue().len(), 40);
@@ -313,13 +283,10 @@ fn bad_bytecode_is_acked_then_refused() {
     s.send_bytes(&[0x06, 0x05]);
     s.send_bytes(&[0x00, 0x01]);
     assert_eq!(
-        error_frames(s.hw.robot.serial()),
+        error_frames(s.hw.hw.serial()),
         [vec![0x02, 1, 0x05], vec![0x03, 0, 0x00]]
     );
-    assert_eq!(
-        s.hw.robot.serial().iter().filter(|&&b| b == b'$').count(),
-        2
-    );
+    assert_eq!(s.hw.hw.serial().iter().filter(|&&b| b == b'$').count(), 2);
     assert!(s.fw.queue().is_empty());
 }
 
@@ -345,7 +312,7 @@ fn a_41_byte_program_with_a_bare_newline_runs() {
     for &b in line {
         s.fw.on_byte(b, s.now, &mut s.hw);
     }
-    let serial = s.hw.robot.serial().to_vec();
+    let serial = s.hw.hw.serial().to_vec();
     assert!(serial.starts_with(b"c$"), "acked: {serial:?}");
     assert_eq!(error_frames(&serial), Vec::<Vec<u8>>::new());
     assert_eq!((s.fw.stats().programs, s.fw.stats().refused), (1, 0));
@@ -364,10 +331,7 @@ fn sequence_dedupe_drops_a_resend() {
     s.send(&program);
     s.run_until(1000);
     // Acked twice, executed once: the wait was not restarted.
-    assert_eq!(
-        s.hw.robot.serial().iter().filter(|&&b| b == b'$').count(),
-        2
-    );
+    assert_eq!(s.hw.hw.serial().iter().filter(|&&b| b == b'$').count(), 2);
     assert_eq!(s.ended(), [(500, Outcome::Done)]);
     assert_eq!(s.fw.stats().duplicates, 1);
     // A new sequence number runs.

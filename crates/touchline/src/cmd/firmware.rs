@@ -5,8 +5,8 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use firmware::command::op;
-use firmware::model::{ModelParams, ModelRobot};
-use firmware::{Config, Event, Firmware, GrabberMotion, Hardware, Outcome};
+use firmware::model::{ModelParams, ModelRobot, Recorded};
+use firmware::{Config, Event, Firmware, Outcome};
 use protocol::{DataRepr, DeviceId, MAX_PROGRAM_LEN};
 use serde::Serialize;
 
@@ -57,36 +57,6 @@ pub fn run(cmd: FirmwareCmd) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The model robot plus everything the trace needs to see.
-struct TraceHw {
-    robot: ModelRobot,
-    events: Vec<Event>,
-}
-
-impl Hardware for TraceHw {
-    fn set_motors(&mut self, l: i16, r: i16) {
-        self.robot.set_motors(l, r)
-    }
-    fn brake(&mut self) {
-        self.robot.brake()
-    }
-    fn encoders(&mut self) -> [i32; 2] {
-        self.robot.encoders()
-    }
-    fn set_kicker(&mut self, on: bool) {
-        self.robot.set_kicker(on)
-    }
-    fn set_grabbers(&mut self, m: GrabberMotion) {
-        self.robot.set_grabbers(m)
-    }
-    fn serial_write(&mut self, _bytes: &[u8]) {
-        // Acks and error frames are reported through events.
-    }
-    fn event(&mut self, e: Event) {
-        self.events.push(e)
-    }
 }
 
 #[derive(Serialize)]
@@ -165,9 +135,11 @@ fn trace(args: &TraceArgs) -> anyhow::Result<Vec<String>> {
         ..ModelParams::default()
     };
     let mut fw = Firmware::new(config);
-    let mut hw = TraceHw {
-        robot: ModelRobot::new(params),
-        events: Vec::new(),
+    // the model robot plus everything the trace needs to see (acks and
+    // error frames are reported through events too)
+    let mut hw = Recorded {
+        hw: ModelRobot::new(params),
+        events: Vec::<Event>::new(),
     };
     let mut next = 0;
     for now in 0..=args.until {
@@ -179,7 +151,7 @@ fn trace(args: &TraceArgs) -> anyhow::Result<Vec<String>> {
             next += 1;
         }
         fw.poll(now, &mut hw);
-        hw.robot.advance(1);
+        hw.hw.advance(1);
     }
 
     let mut lines: Vec<Line> = Vec::new();
