@@ -50,12 +50,17 @@ fn wildcard(pattern: &str, name: &str) -> bool {
     p[pi..].iter().all(|c| *c == '*')
 }
 
+/// The environment variable naming the ffmpeg program to run (default:
+/// `ffmpeg` on the PATH).
+pub const FFMPEG_ENV: &str = "TOUCHLINE_FFMPEG";
+
 /// Where frames come from.
 pub enum FrameInput {
     /// Image files, in name order.
     Images { paths: Vec<PathBuf>, next: usize },
     /// Raw RGB frames from `ffmpeg -i INPUT -f rawvideo -pix_fmt rgb24 -`,
-    /// scaled to the calibration's camera size.
+    /// scaled to the calibration's camera size (`-re` for a video file:
+    /// at its own frame rate).
     Ffmpeg {
         child: Child,
         out: ChildStdout,
@@ -109,10 +114,19 @@ impl FrameInput {
     }
 
     fn ffmpeg(input: &str, size: [u32; 2]) -> Result<Self, RunnerError> {
-        let mut cmd = Command::new("ffmpeg");
+        // `TOUCHLINE_FFMPEG` names another ffmpeg (not on the PATH, or a
+        // wrapper)
+        let program = std::env::var_os(FFMPEG_ENV)
+            .filter(|p| !p.is_empty())
+            .unwrap_or_else(|| "ffmpeg".into());
+        let mut cmd = Command::new(&program);
         cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin"]);
         if input.starts_with("/dev/video") {
             cmd.args(["-f", "v4l2"]);
+        } else {
+            // a recorded video plays at its own frame rate, as a camera
+            // would deliver it (not as fast as it decodes)
+            cmd.arg("-re");
         }
         cmd.args(["-i", input, "-f", "rawvideo", "-pix_fmt", "rgb24"])
             .args(["-s", &format!("{}x{}", size[0], size[1]), "-"])
@@ -120,14 +134,17 @@ impl FrameInput {
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());
         let mut child = cmd.spawn().map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
+            if e.kind() == std::io::ErrorKind::NotFound && program == "ffmpeg" {
                 RunnerError::Io(format!(
                     "camera {input}: reading video files and cameras needs ffmpeg on the PATH, \
                      which was not found (install it, e.g. `apt install ffmpeg`), or pass a \
                      directory of image files"
                 ))
             } else {
-                RunnerError::Io(format!("camera {input}: cannot start ffmpeg: {e}"))
+                RunnerError::Io(format!(
+                    "camera {input}: cannot start {}: {e}",
+                    program.to_string_lossy()
+                ))
             }
         })?;
         let out = child

@@ -196,6 +196,124 @@ fn play_drives_a_robot_over_the_serial_link_from_image_files() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A video through ffmpeg: a stand-in ffmpeg (TOUCHLINE_FFMPEG) records
+/// its arguments and writes rendered frames as raw RGB, 20 a second, as
+/// ffmpeg's rawvideo output of a video does; then one that stops in the
+/// middle of a frame.
+#[test]
+fn play_reads_a_video_through_ffmpeg() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tmp("ffmpeg");
+    let frames = dir.join("frames");
+    let out = touchline(&[
+        "sim",
+        "render",
+        "--seed",
+        "3",
+        "--frames",
+        "8",
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let mut raw = Vec::new();
+    for k in 0..8 {
+        let img = vision::load_rgb(&frames.join(format!("{k:04}.png"))).unwrap();
+        assert_eq!(img.dimensions(), (640, 480));
+        raw.extend_from_slice(img.as_raw());
+    }
+    std::fs::write(dir.join("whole.rgb"), &raw).unwrap();
+    // eight frames and a half
+    raw.extend_from_slice(&vec![0u8; 640 * 480 * 3 / 2]);
+    std::fs::write(dir.join("cut.rgb"), &raw).unwrap();
+    let fake = |name: &str, stream: &str| {
+        let path = dir.join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "#!/bin/sh\nprintf '%s\\n' \"$@\" > '{}'\n\
+                 for i in 0 1 2 3 4 5 6 7 8; do\n\
+                 dd if='{}' bs={} skip=$i count=1 2>/dev/null; sleep 0.05\n\
+                 done\n",
+                dir.join(format!("{name}.args")).display(),
+                dir.join(stream).display(),
+                640 * 480 * 3
+            ),
+        )
+        .unwrap();
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+        path
+    };
+    let video = dir.join("clip.mp4");
+    std::fs::write(&video, b"a video file").unwrap();
+    let cal = frames.join("calibration.toml");
+    let play = |ffmpeg: &std::path::Path| {
+        let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_1);
+        let stick = FakeStick::start(
+            StickBehaviour {
+                data_mode: true,
+                ..StickBehaviour::default()
+            },
+            robot,
+        );
+        let out = Command::new(env!("CARGO_BIN_EXE_touchline"))
+            .args([
+                "play",
+                "--camera",
+                video.to_str().unwrap(),
+                "--radio",
+                &stick.path.to_string_lossy(),
+                "--team",
+                "yellow",
+                "--calibration",
+                cal.to_str().unwrap(),
+                "--fps",
+                "20",
+            ])
+            .env("TOUCHLINE_FFMPEG", ffmpeg)
+            .output()
+            .expect("run touchline play");
+        let programs = log.lock().unwrap().programs;
+        (out, programs)
+    };
+    let (out, programs) = play(&fake("ffmpeg-whole", "whole.rgb"));
+    let stderr = text(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("frames: 8"), "{stderr}");
+    assert!(programs >= 1, "{stderr}");
+    // what play asked of ffmpeg: the video, as raw RGB at the
+    // calibration's camera size, to stdout
+    let args = std::fs::read_to_string(dir.join("ffmpeg-whole.args")).unwrap();
+    let args: Vec<&str> = args.lines().collect();
+    let at = |a: &str| {
+        args.iter()
+            .position(|x| *x == a)
+            .unwrap_or_else(|| panic!("{a} in {args:?}"))
+    };
+    assert_eq!(args[at("-i") + 1], video.to_str().unwrap(), "{args:?}");
+    assert_eq!(args[at("-f") + 1], "rawvideo", "{args:?}");
+    assert_eq!(args[at("-pix_fmt") + 1], "rgb24", "{args:?}");
+    assert_eq!(args[at("-s") + 1], "640x480", "{args:?}");
+    assert_eq!(args.last(), Some(&"-"), "{args:?}");
+    // a video file at its own frame rate
+    assert!(at("-re") < at("-i"), "{args:?}");
+    // a stream that ends in the middle of a frame is an error that says so
+    let (out, _) = play(&fake("ffmpeg-cut", "cut.rgb"));
+    let stderr = text(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("ffmpeg stopped in the middle of a frame"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // an ffmpeg that is not there is named
+    let (out, _) = play(&dir.join("no-such-ffmpeg"));
+    let stderr = text(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("no-such-ffmpeg"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn play_errors_are_clear() {
     let dir = tmp("play-err");

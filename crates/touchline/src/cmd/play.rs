@@ -33,8 +33,9 @@ pub enum SideArg {
 #[derive(Args)]
 pub struct PlayArgs {
     /// Frames: a V4L2 camera (/dev/video0) or a video file, read through
-    /// ffmpeg (which must be installed); or a directory of PNG/JPEG files,
-    /// a pattern like 'frames/*.png', or one image file.
+    /// ffmpeg (which must be installed; TOUCHLINE_FFMPEG=PROGRAM runs
+    /// another one); or a directory of PNG/JPEG files, a pattern like
+    /// 'frames/*.png', or one image file.
     #[arg(long, value_name = "DEVICE_OR_FILE")]
     pub camera: String,
     /// Serial port of the radio stick, e.g. /dev/ttyACM0.
