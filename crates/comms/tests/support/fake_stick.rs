@@ -96,36 +96,21 @@ pub struct FirmwareLog {
     pub commands: Vec<(u8, i32)>,
 }
 
-struct LoggingModel {
-    model: firmware::model::ModelRobot,
-    log: Arc<Mutex<FirmwareLog>>,
-}
+/// The commands that started, into the shared log.
+struct CommandLog(Arc<Mutex<FirmwareLog>>);
 
-impl firmware::Hardware for LoggingModel {
-    fn set_motors(&mut self, left: i16, right: i16) {
-        self.model.set_motors(left, right)
-    }
-    fn brake(&mut self) {
-        self.model.brake()
-    }
-    fn encoders(&mut self) -> [i32; 2] {
-        self.model.encoders()
-    }
-    fn set_kicker(&mut self, on: bool) {
-        self.model.set_kicker(on)
-    }
-    fn set_grabbers(&mut self, motion: firmware::GrabberMotion) {
-        self.model.set_grabbers(motion)
-    }
-    fn serial_write(&mut self, bytes: &[u8]) {
-        self.model.serial_write(bytes)
-    }
-    fn event(&mut self, event: firmware::Event) {
-        if let firmware::Event::CommandStarted { op, arg, .. } = event {
-            self.log.lock().unwrap().commands.push((op, arg));
+impl Extend<firmware::Event> for CommandLog {
+    fn extend<I: IntoIterator<Item = firmware::Event>>(&mut self, events: I) {
+        let mut log = self.0.lock().unwrap();
+        for e in events {
+            if let firmware::Event::CommandStarted { op, arg, .. } = e {
+                log.commands.push((op, arg));
+            }
         }
     }
 }
+
+type LoggingModel = firmware::model::Recorded<firmware::model::ModelRobot, CommandLog>;
 
 /// A robot running the real firmware core on the host model robot.
 pub struct FirmwareRobot {
@@ -140,9 +125,9 @@ impl FirmwareRobot {
         (
             FirmwareRobot {
                 firmware: firmware::Firmware::new(firmware::Config::new(id.as_byte())),
-                hw: LoggingModel {
-                    model: firmware::model::ModelRobot::new(Default::default()),
-                    log: log.clone(),
+                hw: firmware::model::Recorded {
+                    hw: firmware::model::ModelRobot::new(Default::default()),
+                    events: CommandLog(log.clone()),
                 },
                 last_ms: 0,
             },
@@ -151,10 +136,10 @@ impl FirmwareRobot {
     }
 
     fn flush(&mut self, out: &mut Vec<u8>) {
-        out.extend_from_slice(self.hw.model.serial());
-        self.hw.model.clear_serial();
+        out.extend_from_slice(self.hw.hw.serial());
+        self.hw.hw.clear_serial();
         let s = self.firmware.stats();
-        let mut log = self.hw.log.lock().unwrap();
+        let mut log = self.hw.events.0.lock().unwrap();
         log.programs = s.programs;
         log.duplicates = s.duplicates;
     }
@@ -166,7 +151,7 @@ impl Robot for FirmwareRobot {
         self.flush(out);
     }
     fn poll(&mut self, now_ms: u32, out: &mut Vec<u8>) {
-        self.hw.model.advance(now_ms.saturating_sub(self.last_ms));
+        self.hw.hw.advance(now_ms.saturating_sub(self.last_ms));
         self.last_ms = now_ms;
         self.firmware.poll(now_ms, &mut self.hw);
         self.flush(out);

@@ -28,7 +28,7 @@ use comms::{
     Channel, ChannelLink, CommsConfig, CommsManager, CommsStats, EndpointId, Link, RadioParams,
 };
 use firmware::model::{ModelParams, ModelRobot};
-use firmware::{Config, Event, Firmware, GrabberMotion, Hardware};
+use firmware::{Config, Firmware};
 use protocol::{DeviceId, Instruction, Kind, Packet, Program, RobotReceiver, trim_line_end};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -89,41 +89,10 @@ pub struct Outcome {
     pub unacked_at_end: u32,
 }
 
-/// Delegates to the model robot, keeps the serial output for the radio.
-struct Body {
-    model: ModelRobot,
-    duplicates: u32,
-}
-
-impl Hardware for Body {
-    fn set_motors(&mut self, left: i16, right: i16) {
-        self.model.set_motors(left, right)
-    }
-    fn brake(&mut self) {
-        self.model.brake()
-    }
-    fn encoders(&mut self) -> [i32; 2] {
-        self.model.encoders()
-    }
-    fn set_kicker(&mut self, on: bool) {
-        self.model.set_kicker(on)
-    }
-    fn set_grabbers(&mut self, motion: GrabberMotion) {
-        self.model.set_grabbers(motion)
-    }
-    fn serial_write(&mut self, bytes: &[u8]) {
-        self.model.serial_write(bytes)
-    }
-    fn event(&mut self, event: Event) {
-        if let Event::DuplicateDropped { .. } = event {
-            self.duplicates += 1;
-        }
-    }
-}
-
 struct SimRobot {
     firmware: Firmware,
-    body: Body,
+    /// The model robot; its serial output goes to the radio.
+    body: ModelRobot,
     link: ChannelLink,
     shadow: RobotReceiver,
     last_poll_ms: u32,
@@ -166,10 +135,7 @@ pub fn run(s: &Scenario) -> Outcome {
         .enumerate()
         .map(|(i, id)| SimRobot {
             firmware: Firmware::new(Config::new(id.as_byte())),
-            body: Body {
-                model: ModelRobot::new(ModelParams::default()),
-                duplicates: 0,
-            },
+            body: ModelRobot::new(ModelParams::default()),
             link: ChannelLink::new(channel.clone(), EndpointId(i + 1)),
             shadow: RobotReceiver::new(protocol::AddressFilter::only(*id)),
             last_poll_ms: 0,
@@ -247,13 +213,13 @@ pub fn run(s: &Scenario) -> Outcome {
             }
             if now_ms.wrapping_sub(robot.last_poll_ms) >= poll_every_ms {
                 let dt = now_ms - robot.last_poll_ms;
-                robot.body.model.advance(dt);
+                robot.body.advance(dt);
                 robot.last_poll_ms = now_ms;
                 robot.firmware.poll(now_ms, &mut robot.body);
             }
-            let serial = robot.body.model.serial().to_vec();
+            let serial = robot.body.serial().to_vec();
             if !serial.is_empty() {
-                robot.body.model.clear_serial();
+                robot.body.clear_serial();
                 let _ = robot.link.write(&serial, t);
             }
         }
