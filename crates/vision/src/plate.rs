@@ -538,14 +538,15 @@ fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
     let reach = (r + 1.0).powi(2);
     // the weighted pixels: (x, y, weight)
     let mut px: Vec<(f32, f32, f32)> = Vec::with_capacity(256);
+    let mut ks: Vec<f32> = Vec::with_capacity(win.2 + 9 - win.0);
     smoothed_rows(frame, win, |y, row| {
+        wt.of_row(row, &mut ks);
         let yf = y as f64;
-        for (i, p) in row.chunks_exact(3).enumerate() {
+        for (i, &k) in ks.iter().enumerate() {
             let xf = (win.0 + i) as f64;
             if (xf - c0[0]).powi(2) + (yf - c0[1]).powi(2) > reach {
                 continue;
             }
-            let k = wt.of([p[0], p[1], p[2]]);
             if k > 0.0 {
                 px.push((xf as f32, yf as f32, k));
             }
@@ -615,21 +616,47 @@ impl DotWeight {
         }
     }
 
-    fn of(&self, [r, g, b]: [u8; 3]) -> f32 {
-        let (r, g, b) = (r as f32, g as f32, b as f32);
+    /// The weights of a row of pixels (3 bytes each) to `out` (one per
+    /// pixel): eight at a time, as vector code (every step is the same
+    /// arithmetic for every pixel, so the weights do not depend on it).
+    fn of_row(&self, row: &[u8], out: &mut Vec<f32>) {
+        let n = row.len() / 3;
+        out.clear();
+        for chunk in row.chunks(24) {
+            let (mut r, mut g, mut b) = ([0f32; 8], [0f32; 8], [0f32; 8]);
+            for (k, p) in chunk.chunks_exact(3).enumerate() {
+                (r[k], g[k], b[k]) = (p[0] as f32, p[1] as f32, p[2] as f32);
+            }
+            let mut k = [0f32; 8];
+            for i in 0..8 {
+                k[i] = self.of_f32(r[i], g[i], b[i]);
+            }
+            out.extend_from_slice(&k[..(chunk.len() / 3)]);
+        }
+        debug_assert_eq!(out.len(), n);
+    }
+
+    /// The weight of one pixel, without branches (selects only, so that
+    /// [`DotWeight::of_row`]'s loop is vector code).
+    #[inline(always)]
+    fn of_f32(&self, r: f32, g: f32, b: f32) -> f32 {
         let v = r.max(g).max(b);
         let kv = 1.0 - ((self.v_min - v).max(0.0) + (v - self.v_max).max(0.0)) * self.inv_v_margin;
         let d = v - r.min(g).min(b);
         let s = 255.0 * d / v;
         let ks = 1.0 - ((self.s_min - s).max(0.0) + (s - self.s_max).max(0.0)) * self.inv_s_margin;
         // hue in OpenCV units (0..180), as `rgb_to_hsv`
-        let h6 = if v == r {
-            (g - b) / d
+        // (g - b) / d, 2 + (b - r) / d or 4 + (r - g) / d, with one
+        // division
+        let (num, off) = if v == r {
+            (g - b, 0.0)
         } else if v == g {
-            2.0 + (b - r) / d
+            (b - r, 2.0)
         } else {
-            4.0 + (r - g) / d
+            (r - g, 4.0)
         };
+        let q = num / d;
+        let h6 = if v == r { q } else { off + q };
         let h = if h6 < 0.0 {
             h6 * 30.0 + 180.0
         } else {
@@ -729,6 +756,102 @@ mod tests {
                 (x >> 24) as u8
             })
             .collect()
+    }
+
+    /// A dot pixel's weight as first written (branches, three divisions).
+    fn weight_by_branches(w: &DotWeight, [r, g, b]: [u8; 3]) -> f32 {
+        let (r, g, b) = (r as f32, g as f32, b as f32);
+        let v = r.max(g).max(b);
+        let kv = 1.0 - ((w.v_min - v).max(0.0) + (v - w.v_max).max(0.0)) * w.inv_v_margin;
+        let d = v - r.min(g).min(b);
+        let s = 255.0 * d / v;
+        let ks = 1.0 - ((w.s_min - s).max(0.0) + (s - w.s_max).max(0.0)) * w.inv_s_margin;
+        let h6 = if v == r {
+            (g - b) / d
+        } else if v == g {
+            2.0 + (b - r) / d
+        } else {
+            4.0 + (r - g) / d
+        };
+        let h = if h6 < 0.0 {
+            h6 * 30.0 + 180.0
+        } else {
+            h6 * 30.0
+        };
+        let circ = |a: f32, b: f32| {
+            let x = (a - b).abs();
+            let x = if x >= 180.0 { x - 180.0 } else { x };
+            x.min(180.0 - x)
+        };
+        let inside = (h >= w.lo && h <= w.hi) || h + 180.0 <= w.hi;
+        let out = if inside {
+            0.0
+        } else {
+            circ(h, w.lo).min(circ(h, w.hi))
+        };
+        let kh = 1.0 - out * (1.0 / 6.0);
+        let counts = (v > w.v_floor) & (kv > 0.0) & (ks > 0.0) & (d > 0.0) & (kh > 0.0);
+        if counts {
+            kh * ks * kv * (v - w.v_floor)
+        } else {
+            0.0
+        }
+    }
+
+    #[test]
+    fn row_weights_are_those_of_the_pixel_formula() {
+        // ranges of every kind: through hue 0, wide, narrow, dull
+        let ranges = [
+            HsvRange {
+                min: [170, 90, 100],
+                max: [10, 255, 255],
+            },
+            HsvRange {
+                min: [20, 80, 90],
+                max: [35, 255, 255],
+            },
+            HsvRange {
+                min: [95, 60, 50],
+                max: [125, 230, 250],
+            },
+            HsvRange {
+                min: [40, 0, 0],
+                max: [80, 255, 255],
+            },
+            HsvRange {
+                min: [150, 30, 200],
+                max: [172, 120, 255],
+            },
+        ];
+        // random colours, plus greys, primaries and the extremes
+        let mut rgb = bytes(3 * 4000, 11);
+        for v in [0u8, 1, 127, 254, 255] {
+            rgb.extend_from_slice(&[v, v, v, v, 0, 0, 0, v, 0, 0, 0, v, v, v, 0]);
+        }
+        let mut ks = Vec::new();
+        let mut nonzero = 0;
+        for range in ranges {
+            let w = DotWeight::new(range);
+            // rows of every length up to 40 pixels, at every offset
+            let mut at = 0;
+            while at < rgb.len() {
+                let n = 3 * (1 + (at / 3) % 40);
+                let row = &rgb[at..(at + n).min(rgb.len()) / 3 * 3];
+                w.of_row(row, &mut ks);
+                assert_eq!(ks.len(), row.len() / 3);
+                for (p, k) in row.chunks_exact(3).zip(&ks) {
+                    let want = weight_by_branches(&w, [p[0], p[1], p[2]]);
+                    assert_eq!(
+                        k.to_bits(),
+                        want.to_bits(),
+                        "{range:?} {p:?}: {k} vs {want}"
+                    );
+                    nonzero += (want > 0.0) as usize;
+                }
+                at += n;
+            }
+        }
+        assert!(nonzero > 500, "only {nonzero} pixels weighed anything");
     }
 
     #[test]
