@@ -518,8 +518,9 @@ fn window_levels(
 /// development on the labelled real frames (every click choice of the
 /// tests, a variant with a 3 px window margin), against the blob centroid:
 /// centre dots 0.49 -> 0.39 px mean error (worst 1.77 -> 1.04), odd dots
-/// 0.57 -> 0.35 (1.64 -> 0.84), role dots 0.84 -> 0.51. About 4 to 7 us a
-/// dot on the loaded project machine, two dots per reported robot.
+/// 0.57 -> 0.35 (1.64 -> 0.84), role dots 0.84 -> 0.51. About 3.6 us a
+/// dot (pitch1 on a 2.0 GHz Zen 1, 23 December: 8.8 % of the detection's
+/// wall-time samples), two dots per reported robot.
 /// A shift further than the dot's radius from the centroid is not trusted
 /// (the centroid is kept).
 fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
