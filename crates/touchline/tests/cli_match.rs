@@ -5,8 +5,9 @@ mod fake_stick;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
+use std::sync::{Arc, Mutex};
 
-use fake_stick::{FakeStick, FirmwareRobot, StickBehaviour};
+use fake_stick::{FakeStick, FirmwareLog, FirmwareRobot, StickBehaviour};
 use protocol::DeviceId;
 
 fn touchline(args: &[&str]) -> Output {
@@ -25,6 +26,38 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// `touchline sim render` of `n` frames of scene seed `seed` into
+/// `dir/frames` (PNG files, `truth.json`, `calibration.toml`).
+fn render_frames(dir: &std::path::Path, seed: u64, n: u32) -> PathBuf {
+    let frames = dir.join("frames");
+    let out = touchline(&[
+        "sim",
+        "render",
+        "--seed",
+        &seed.to_string(),
+        "--frames",
+        &n.to_string(),
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    frames
+}
+
+/// A fake radio stick in data mode whose robot 1 runs the real firmware
+/// core, with the log of what that firmware did.
+fn robot_stick() -> (FakeStick, Arc<Mutex<FirmwareLog>>) {
+    let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_1);
+    let stick = FakeStick::start(
+        StickBehaviour {
+            data_mode: true,
+            ..StickBehaviour::default()
+        },
+        robot,
+    );
+    (stick, log)
 }
 
 #[test]
@@ -145,26 +178,8 @@ fn bench_prints_every_stage() {
 #[test]
 fn play_drives_a_robot_over_the_serial_link_from_image_files() {
     let dir = tmp("play");
-    let frames = dir.join("frames");
-    let out = touchline(&[
-        "sim",
-        "render",
-        "--seed",
-        "3",
-        "--frames",
-        "8",
-        "--out",
-        frames.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_1);
-    let stick = FakeStick::start(
-        StickBehaviour {
-            data_mode: true,
-            ..StickBehaviour::default()
-        },
-        robot,
-    );
+    let frames = render_frames(&dir, 3, 8);
+    let (stick, log) = robot_stick();
     let port = stick.path.to_string_lossy().into_owned();
     let cal = frames.join("calibration.toml");
     let pattern = format!("{}/*.png", frames.display());
@@ -204,18 +219,7 @@ fn play_drives_a_robot_over_the_serial_link_from_image_files() {
 fn play_reads_a_video_through_ffmpeg() {
     use std::os::unix::fs::PermissionsExt;
     let dir = tmp("ffmpeg");
-    let frames = dir.join("frames");
-    let out = touchline(&[
-        "sim",
-        "render",
-        "--seed",
-        "3",
-        "--frames",
-        "8",
-        "--out",
-        frames.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let frames = render_frames(&dir, 3, 8);
     let mut raw = Vec::new();
     for k in 0..8 {
         let img = vision::load_rgb(&frames.join(format!("{k:04}.png"))).unwrap();
@@ -248,14 +252,7 @@ fn play_reads_a_video_through_ffmpeg() {
     std::fs::write(&video, b"a video file").unwrap();
     let cal = frames.join("calibration.toml");
     let play = |ffmpeg: &std::path::Path| {
-        let (robot, log) = FirmwareRobot::new(DeviceId::ROBOT_1);
-        let stick = FakeStick::start(
-            StickBehaviour {
-                data_mode: true,
-                ..StickBehaviour::default()
-            },
-            robot,
-        );
+        let (stick, log) = robot_stick();
         let out = Command::new(env!("CARGO_BIN_EXE_touchline"))
             .args([
                 "play",
@@ -437,26 +434,8 @@ fn play_serve_shows_the_loop_on_the_web_ui() {
     use std::process::Stdio;
     use std::time::{Duration, Instant};
     let dir = tmp("play-serve");
-    let frames = dir.join("frames");
-    let out = touchline(&[
-        "sim",
-        "render",
-        "--seed",
-        "3",
-        "--frames",
-        "6",
-        "--out",
-        frames.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let (robot, _log) = FirmwareRobot::new(DeviceId::ROBOT_1);
-    let stick = FakeStick::start(
-        StickBehaviour {
-            data_mode: true,
-            ..StickBehaviour::default()
-        },
-        robot,
-    );
+    let frames = render_frames(&dir, 3, 6);
+    let (stick, _log) = robot_stick();
     let port = stick.path.to_string_lossy().into_owned();
     let cal = frames.join("calibration.toml");
     let pattern = format!("{}/*.png", frames.display());
