@@ -410,24 +410,25 @@ impl Renderer {
         // every chassis under every plate: plates are on top of the
         // robots, so arms reaching under a neighbour's plate do not hide
         // it. A robot that no other comes near is drawn in one pass.
-        let near = |i: usize| {
-            let a = &scene.robots[i];
-            scene.robots.iter().enumerate().any(|(j, b)| {
-                j != i
-                    && (a.mm[0] - b.mm[0]).abs() < 2.0 * DRAW_REACH_MM
-                    && (a.mm[1] - b.mm[1]).abs() < 2.0 * DRAW_REACH_MM
-            })
-        };
         let chassis = self.params.draw_chassis;
-        if chassis {
-            for (i, r) in scene.robots.iter().enumerate() {
-                if near(i) {
-                    self.draw_robot(r, Layer::Chassis, out);
-                }
-            }
+        let near: Vec<bool> = scene
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                chassis
+                    && scene.robots.iter().enumerate().any(|(j, b)| {
+                        j != i
+                            && (a.mm[0] - b.mm[0]).abs() < 2.0 * DRAW_REACH_MM
+                            && (a.mm[1] - b.mm[1]).abs() < 2.0 * DRAW_REACH_MM
+                    })
+            })
+            .collect();
+        for (r, _) in scene.robots.iter().zip(&near).filter(|(_, n)| **n) {
+            self.draw_robot(r, Layer::Chassis, out);
         }
-        for (i, r) in scene.robots.iter().enumerate() {
-            let layer = if chassis && !near(i) {
+        for (r, &near) in scene.robots.iter().zip(&near) {
+            let layer = if chassis && !near {
                 Layer::Both
             } else {
                 Layer::Plate
@@ -548,8 +549,12 @@ impl Renderer {
                         any = true;
                     }
                 }
-                let a = cov(sd_box(u, v, half_plate, half_plate));
-                if layer != Layer::Chassis && a > 0.0 {
+                let a = if layer == Layer::Chassis {
+                    0.0
+                } else {
+                    cov(sd_box(u, v, half_plate, half_plate))
+                };
+                if a > 0.0 {
                     blend(&mut col, c.plate, a);
                     any = true;
                     let a = cov((u * u + v * v).sqrt() - rc);
