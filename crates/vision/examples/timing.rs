@@ -59,7 +59,10 @@ fn main() {
         let (wall, cpu) = measure(n, || seg.segment(frame.data(), w, h, &rows, &lut, sm, 5));
         println!(
             "segment {sm:?}: wall {wall:.1} us, cpu {cpu:.1} us, {} runs",
-            seg.runs().len()
+            vision::ColourName::ALL
+                .iter()
+                .map(|&c| seg.colour_runs(c).len())
+                .sum::<usize>()
         );
     }
     let mut d2 = Detector::with_params(

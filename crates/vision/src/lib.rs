@@ -1,6 +1,6 @@
 // Three audited uses, all in `segment.rs`: calling the AVX2 versions of the
 // segmenter's two hot passes where the CPU has AVX2 (checked at run time),
-// and the SSE2 block compare of run-length encoding (SSE2 is every x86-64
+// and the SSE2 move masks of run-length encoding (SSE2 is every x86-64
 // CPU's baseline).
 #![deny(unsafe_code)]
 #![doc = include_str!("../README.md")]

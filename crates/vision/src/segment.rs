@@ -1,7 +1,7 @@
 //! Smoothing, classification, run-length encoding and connected components
-//! (CMVision's design): one pass over the frame produces runs of equal class
-//! mask; union-find over runs of each colour gives blobs with area, centroid
-//! and bounding box.
+//! (CMVision's design): one pass over the frame produces, per colour, the
+//! runs of pixels whose class mask has that colour; union-find over a
+//! colour's runs gives blobs with area, centroid and bounding box.
 
 use crate::calibration::ColourName;
 use crate::colour::{ColourLut, SHIFT, bins_index, coarse_index, colour_bit};
@@ -16,15 +16,6 @@ pub enum Smoothing {
     Vertical,
     #[default]
     Binomial3x3,
-}
-
-/// A horizontal run of pixels with the same class mask, `x0..x1`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Run {
-    pub y: u16,
-    pub x0: u16,
-    pub x1: u16,
-    pub mask: u8,
 }
 
 /// One connected region of one colour.
@@ -74,14 +65,17 @@ pub struct Segmenter {
     idx: Vec<u32>,
     /// Coarse table indices of a row of cells.
     coarse_idx: Vec<u16>,
-    runs: Vec<Run>,
-    /// Runs split by class bit (see [`split_runs`]).
-    crun: Lists,
+    /// Runs of the full-resolution pass, by colour bit (see [`Lists`]).
+    runs: Lists,
+    /// Runs of one [`Segmenter::extend`] call, before they are merged.
+    new_runs: Lists,
+    /// Scratch for merging run lists.
+    merged: Vec<(u16, u16, u16)>,
     parent: Vec<u32>,
     edges: Vec<(u32, u32)>,
     acc: Vec<Acc>,
     /// Runs of the coarse pass.
-    coarse_runs: Vec<Run>,
+    coarse_runs: Lists,
     /// Region classified at full resolution, one byte per 2 x 2 cell.
     roi: Vec<u8>,
     /// Per row, the x intervals classified at full resolution.
@@ -147,9 +141,11 @@ impl Segmenter {
         self.spans.iter().map(|&(_, a, b)| (b - a) as usize).sum()
     }
 
-    /// Runs of the last call (row order, then x order).
-    pub fn runs(&self) -> &[Run] {
-        &self.runs
+    /// Runs `(y, x0, x1)` (pixels `x0..x1` of row `y`) of colour `c`'s
+    /// pixels from the last full-resolution call, in row order, then x
+    /// order; none touches another of its row.
+    pub fn colour_runs(&self, c: ColourName) -> &[(u16, u16, u16)] {
+        self.runs.get(bit_index(c))
     }
 
     /// Classify `rgb` (width x height, 3 bytes a pixel, row-major) inside
@@ -302,7 +298,7 @@ impl Segmenter {
             let idx = &mut self.coarse_idx[..n];
             coarse_index::<{ 3 * CELL_W }>(q, idx);
             lookup(idx, cls, |i| lut.classify_coarse_index(i));
-            run_length(
+            encode_row::<COLOURS>(
                 &self.row_cls[cxs..],
                 n,
                 cxs,
@@ -310,12 +306,11 @@ impl Segmenter {
                 &mut self.coarse_runs,
             );
         }
-        split_runs(&self.coarse_runs, &mut self.crun, u8::MAX);
         let cell = (CELL_W * CELL_H) as u32;
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.coarse_blobs[i]);
             components(
-                self.crun.get(bit_index(c)),
+                self.coarse_runs.get(bit_index(c)),
                 c,
                 min_area.div_ceil(cell),
                 &mut self.parent,
@@ -382,30 +377,23 @@ impl Segmenter {
         if rects.is_empty() || rgb.len() != width * height * 3 || self.roi.len() != cw * ch {
             return;
         }
-        let old = std::mem::take(&mut self.runs);
         let spans_before = self.spans.len();
+        // the new runs to a list of their own, then merged into the old
+        std::mem::swap(&mut self.runs, &mut self.new_runs);
+        self.runs.clear();
         self.classify_rects(rgb, width, height, rows, rects, lut, smoothing);
+        std::mem::swap(&mut self.runs, &mut self.new_runs);
         if self.spans.len() == spans_before {
             // nothing new
-            self.runs = old;
             return;
         }
-        // both lists are in row order, then x order: merge them
-        let new = std::mem::take(&mut self.runs);
-        let mut merged = Vec::with_capacity(old.len() + new.len());
-        let (mut i, mut j) = (0, 0);
-        while i < old.len() && j < new.len() {
-            if (old[i].y, old[i].x0) <= (new[j].y, new[j].x0) {
-                merged.push(old[i]);
-                i += 1;
-            } else {
-                merged.push(new[j]);
-                j += 1;
-            }
+        for k in 0..COLOURS {
+            merge_runs(
+                &mut self.runs.data[k],
+                &self.new_runs.data[k],
+                &mut self.merged,
+            );
         }
-        merged.extend_from_slice(&old[i..]);
-        merged.extend_from_slice(&new[j..]);
-        self.runs = merged;
     }
 
     /// The blobs of the region (of [`Segmenter::fine`] and
@@ -422,7 +410,6 @@ impl Segmenter {
         min_area: u32,
         check_side: u32,
     ) {
-        split_runs(&self.runs, &mut self.crun, u8::MAX);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
@@ -442,11 +429,10 @@ impl Segmenter {
         check_side: u32,
         out: &mut Vec<Blob>,
     ) {
-        split_runs(&self.runs, &mut self.crun, colour_bit(c));
         self.split_colour_blobs(c, width, height, rows, min_area, check_side, out);
     }
 
-    /// Blobs of colour `c` from the runs already split, clipped marks set.
+    /// Blobs of colour `c` from its runs, clipped marks set.
     #[allow(clippy::too_many_arguments)]
     fn split_colour_blobs(
         &mut self,
@@ -459,7 +445,7 @@ impl Segmenter {
         out: &mut Vec<Blob>,
     ) {
         components(
-            self.crun.get(bit_index(c)),
+            self.runs.get(bit_index(c)),
             c,
             min_area,
             &mut self.parent,
@@ -686,7 +672,7 @@ impl Segmenter {
                     for &(_, a, b) in &new[k..k2] {
                         let (a, b) = (a as usize, b as usize);
                         let cls = &self.row_cls[r + a..];
-                        run_length(cls, b - a, a, y as u16, &mut self.runs);
+                        encode_row::<COLOURS>(cls, b - a, a, y as u16, &mut self.runs);
                     }
                 }
                 k = k3;
@@ -832,7 +818,7 @@ impl Segmenter {
             Smoothing::Binomial3x3 => {
                 // smoothed to table bins and classified in one go
                 self.binomial_rows::<1>(rgb, width, height, y, xs, xe, lut);
-                run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
+                encode_row::<COLOURS>(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
                 return;
             }
         };
@@ -840,15 +826,14 @@ impl Segmenter {
         for (c, px) in cls.iter_mut().zip(row[a..b].chunks_exact(3)) {
             *c = lut.classify(px[0], px[1], px[2]);
         }
-        run_length(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
+        encode_row::<COLOURS>(&self.row_cls[xs..], xe - xs, xs, y as u16, &mut self.runs);
     }
 
     fn all_components(&mut self, min_area: u32) {
-        split_runs(&self.runs, &mut self.crun, u8::MAX);
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
             components(
-                self.crun.get(bit_index(c)),
+                self.runs.get(bit_index(c)),
                 c,
                 min_area,
                 &mut self.parent,
@@ -862,54 +847,175 @@ impl Segmenter {
     }
 }
 
-/// Runs split by class bit: list `k` holds the runs whose mask has bit
-/// `k`, as `(y, x0, x1)`, horizontally adjacent ones joined (one pass over
-/// the runs, looking only at the bits each has).
-/// Each list starts with a sentinel entry (no run touches it); the buffers
-/// only grow, `len` says how much of each is the list.
+/// The colours' class bits (bits `0..COLOURS` of a class mask).
+const COLOURS: usize = ColourName::ALL.len();
+
+/// Runs by class bit: list `k` holds the runs `(y, x0, x1)` of the pixels
+/// whose class mask has bit `k`, in row order, then x order, none touching
+/// another of its row (as [`components`] needs).
 #[derive(Debug, Default, Clone)]
 struct Lists {
     data: [Vec<(u16, u16, u16)>; 8],
-    len: [usize; 8],
 }
 
 impl Lists {
     /// The runs with bit `k`.
     fn get(&self, k: usize) -> &[(u16, u16, u16)] {
-        let k = k & 7;
-        self.data[k].get(1..self.len[k]).unwrap_or(&[])
+        &self.data[k & 7]
+    }
+
+    fn clear(&mut self) {
+        for d in self.data.iter_mut() {
+            d.clear();
+        }
     }
 }
 
-/// Fill `lists` from `runs` (row order, then x order; see [`Lists`]), the
-/// lists of the bits in `wanted` (the others are left empty).
-/// Without data-dependent branches: each run is written where it goes (the
-/// list's end, or over its last run when it joins that one).
-fn split_runs(runs: &[Run], lists: &mut Lists, wanted: u8) {
-    const SENTINEL: (u16, u16, u16) = (u16::MAX, u16::MAX, u16::MAX);
-    let mut len = [1usize; 8];
-    let mut last = [SENTINEL; 8];
-    for d in lists.data.iter_mut() {
-        if d.len() < runs.len() + 1 {
-            d.resize(runs.len() + 1, SENTINEL);
+/// Append to `lists` the runs of each of the first `B` class bits in one
+/// classified row, `cls[..n]` (`cls[i]` is pixel `x0 + i` of row `y`;
+/// bytes of `cls` beyond `n` may be read, never used). 64 pixels at a time:
+/// per bit present in the block (or in a run still open from the block
+/// before), a word of the pixels that have it, whose changes are where
+/// its runs start and end.
+#[inline(always)]
+fn encode_row<const B: usize>(cls: &[u8], n: usize, x0: usize, y: u16, lists: &mut Lists) {
+    let n = n.min(cls.len());
+    // bit k: a run of bit k is open at the block's start, from start[k]
+    let mut open = 0u32;
+    let mut start = [0u16; B];
+    let all = ((1u32 << B) - 1) as u8;
+    let mut c = 0;
+    while c < n {
+        let len = (n - c).min(64);
+        let mut tmp = [0u8; 64];
+        let block: &[u8; 64] = match cls.get(c..c + 64) {
+            Some(b) => b.try_into().expect("64 classes"),
+            None => {
+                tmp[..len].copy_from_slice(&cls[c..c + len]);
+                &tmp
+            }
+        };
+        let valid = u64::MAX >> (64 - len);
+        let words: [u64; 8] = std::array::from_fn(|i| {
+            u64::from_le_bytes(block[8 * i..8 * i + 8].try_into().expect("8 classes"))
+        });
+        // the bits any class of the block has (or a byte past `n`: that
+        // only costs a look)
+        let any = words.iter().fold(0, |a, w| a | w);
+        let any = (any | any >> 32) as u32;
+        let any = any | any >> 16;
+        let mut look = ((any | any >> 8) as u8 & all) as u32 | open;
+        while look != 0 {
+            let k = look.trailing_zeros() as usize;
+            look &= look - 1;
+            let m = bit_word(&words, k) & valid;
+            let was = (open >> k) & 1;
+            let prev = (m << 1) | was as u64;
+            // starts: has it, the pixel before has not; ends (exclusive):
+            // has not, the pixel before has (bit `len` when the block
+            // ends the row in a run)
+            let mut s = m & !prev;
+            let mut e = !m & prev;
+            let at = |b: u64| (x0 + c + b.trailing_zeros() as usize) as u16;
+            let list = &mut lists.data[k];
+            if was == 1 && e != 0 {
+                list.push((y, start[k], at(e)));
+                e &= e - 1;
+                open &= !(1 << k);
+            }
+            // the other runs start and end in the block
+            while e != 0 {
+                list.push((y, at(s), at(e)));
+                s &= s - 1;
+                e &= e - 1;
+            }
+            if s != 0 {
+                // a run that goes on into the next block
+                start[k] = at(s);
+                open |= 1 << k;
+            }
         }
-        d[0] = SENTINEL;
+        c += 64;
     }
-    for r in runs {
-        let mut m = r.mask & wanted;
-        while m != 0 {
-            let k = (m.trailing_zeros() & 7) as usize;
-            m &= m - 1;
-            let (n, l) = (len[k], last[k]);
-            let join = (l.0 == r.y) & (l.2 == r.x0);
-            let at = n - join as usize;
-            let run = (r.y, if join { l.1 } else { r.x0 }, r.x1);
-            lists.data[k][at] = run;
-            last[k] = run;
-            len[k] = at + 1;
+    // runs to the row's end
+    while open != 0 {
+        let k = open.trailing_zeros() as usize;
+        open &= open - 1;
+        lists.data[k].push((y, start[k], (x0 + n) as u16));
+    }
+}
+
+/// Bit `i` set where `words`' byte `i` (little-endian) has bit `k`.
+#[inline(always)]
+fn bit_word(words: &[u64; 8], k: usize) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SSE2 is part of every x86-64 CPU (the target's baseline): the
+        // bit shifted to each byte's top, sixteen bytes a move mask
+        use std::arch::x86_64::{
+            _mm_cvtsi32_si128, _mm_movemask_epi8, _mm_set_epi64x, _mm_sll_epi16,
+        };
+        // SAFETY: SSE2 is part of every x86-64 CPU (the target's
+        // baseline); these intrinsics only compute on values
+        #[allow(unsafe_code)]
+        unsafe {
+            let shift = _mm_cvtsi32_si128(7 - k as i32);
+            (0..4).fold(0u64, |m, j| {
+                let v = _mm_set_epi64x(words[2 * j + 1] as i64, words[2 * j] as i64);
+                m | (_mm_movemask_epi8(_mm_sll_epi16(v, shift)) as u32 as u64) << (16 * j)
+            })
         }
     }
-    lists.len = len;
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        bit_word_scalar(words, k)
+    }
+}
+
+/// [`bit_word`] eight bytes a multiply: bit `k` of each byte, moved to
+/// the byte's bit 0, gathered into the top byte.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn bit_word_scalar(words: &[u64; 8], k: usize) -> u64 {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    // gathers bit 8t of a word into bit 56 + t
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    words.iter().enumerate().fold(0, |m, (i, &w)| {
+        m | (((w >> k) & ONES).wrapping_mul(GATHER) >> 56) << (8 * i)
+    })
+}
+
+/// Merge `new` into `runs` (both in row order, then x order, neither with
+/// runs touching in a row), joining runs of the two that touch.
+fn merge_runs(
+    runs: &mut Vec<(u16, u16, u16)>,
+    new: &[(u16, u16, u16)],
+    merged: &mut Vec<(u16, u16, u16)>,
+) {
+    if new.is_empty() {
+        return;
+    }
+    // runs of rows before the first new one stay as they are
+    let keep = runs.partition_point(|r| r.0 < new[0].0);
+    merged.clear();
+    merged.extend_from_slice(&runs[..keep]);
+    let push = |merged: &mut Vec<(u16, u16, u16)>, r: (u16, u16, u16)| match merged.last_mut() {
+        Some(l) if l.0 == r.0 && l.2 == r.1 => l.2 = r.2,
+        _ => merged.push(r),
+    };
+    let (mut i, mut j) = (keep, 0);
+    while i < runs.len() && j < new.len() {
+        if (runs[i].0, runs[i].1) <= (new[j].0, new[j].1) {
+            push(merged, runs[i]);
+            i += 1;
+        } else {
+            push(merged, new[j]);
+            j += 1;
+        }
+    }
+    for &r in runs[i..].iter().chain(&new[j..]) {
+        push(merged, r);
+    }
+    std::mem::swap(runs, merged);
 }
 
 /// Index of a colour's bit in a class mask (its list in [`Lists`]).
@@ -1061,8 +1167,7 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 /// at the cost of one run-length encoding.
 #[derive(Debug, Default)]
 pub(crate) struct MaskRegions {
-    runs: Vec<Run>,
-    crun: Lists,
+    runs: Lists,
     parent: Vec<u32>,
     edges: Vec<(u32, u32)>,
     acc: Vec<Acc>,
@@ -1077,16 +1182,15 @@ impl MaskRegions {
             return;
         }
         for (i, row) in masks.chunks_exact(rw).enumerate() {
-            run_length(row, rw, x0, (y0 + i) as u16, &mut self.runs);
+            encode_row::<8>(row, rw, x0, (y0 + i) as u16, &mut self.runs);
         }
-        split_runs(&self.runs, &mut self.crun, u8::MAX);
     }
 
     /// The 8-connected blobs of the pixels whose mask has `bit`, labelled
     /// colour `c`, largest first (as [`Segmenter`]'s blobs).
     pub fn blobs(&mut self, bit: u8, c: ColourName, out: &mut Vec<Blob>) {
         components(
-            self.crun.get(bit.trailing_zeros() as usize),
+            self.runs.get(bit.trailing_zeros() as usize),
             c,
             1,
             &mut self.parent,
@@ -1130,61 +1234,7 @@ fn lookup<I: Copy>(idx: &[I], cls: &mut [u8], class: impl Fn(I) -> u8) {
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
-/// Bit `k` set where `cls[c + k] != cls[c + k - 1]`, for `k` in `0..64`
-/// (`1 <= c` and `c + 64 <= cls.len()`).
-fn boundaries64(cls: &[u8], c: usize) -> u64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: SSE2 is part of every x86-64 CPU (the target's baseline)
-        #[allow(unsafe_code)]
-        unsafe {
-            boundaries64_sse2(cls, c)
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        boundaries64_words(cls, c)
-    }
-}
-
-/// [`boundaries64`] eight classes a word.
-#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-fn boundaries64_words(cls: &[u8], c: usize) -> u64 {
-    (0..8).fold(0, |bits, k| {
-        bits | word_boundaries(cls, c + 8 * k) << (8 * k)
-    })
-}
-
-/// Bit `k` set where `cls[p + k] != cls[p + k - 1]`, for `k` in `0..8`
-/// (`1 <= p` and `p + 8 <= cls.len()`): bit 7 of each byte of a word
-/// compared with itself shifted by one class, gathered into a byte.
-fn word_boundaries(cls: &[u8], p: usize) -> u64 {
-    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
-    // gathers bit 8t of a word into bit t of its top byte
-    const GATHER: u64 = 0x0102_0408_1020_4080;
-    let word = |at: usize| u64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
-    let d = word(p) ^ word(p - 1);
-    // bit 7 of each byte of `d` that is not zero
-    let m = (((d & LOW7) + LOW7) | d) & !LOW7;
-    (m >> 7).wrapping_mul(GATHER) >> 56
-}
-
-/// [`boundaries64`] sixteen classes a vector compare.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "sse2")]
-fn boundaries64_sse2(cls: &[u8], c: usize) -> u64 {
-    use std::arch::x86_64::{_mm_cmpeq_epi8, _mm_movemask_epi8, _mm_set_epi64x};
-    let word = |at: usize| i64::from_le_bytes(cls[at..at + 8].try_into().expect("8 bytes"));
-    let v = |at: usize| _mm_set_epi64x(word(at + 8), word(at));
-    let mut same = 0u64;
-    for j in 0..4 {
-        let eq = _mm_cmpeq_epi8(v(c + 16 * j), v(c + 16 * j - 1));
-        same |= (_mm_movemask_epi8(eq) as u32 as u64) << (16 * j);
-    }
-    !same
-}
-
-/// Bytes a row of classes has past its last pixel, read by [`run_length`]
+/// Bytes a row of classes has past its last pixel, read by [`encode_row`]
 /// (a block of 64 classes and one word past it).
 const RUN_SLACK: usize = 72;
 
@@ -1201,65 +1251,6 @@ fn widen(lo: usize, hi: usize, min: usize, max: usize, n: usize) -> (usize, usiz
         let s = lo.min(max - len);
         (s, s + len)
     }
-}
-
-/// Append the non-zero runs of one classified row, `cls[..n]` (`cls[0]` is
-/// pixel `x0`; bytes of `cls` beyond `n` are read, not used, which spares
-/// the scalar tail).
-/// The row's boundaries (a class unlike the one before) are gathered 64
-/// positions at a time into a bit mask, eight at a time from a word
-/// compared with itself shifted by one class, and then visited bit by bit:
-/// few branches depend on the data, which on noisy rows would be coin
-/// tosses.
-fn run_length(cls: &[u8], n: usize, x0: usize, y: u16, runs: &mut Vec<Run>) {
-    let n = n.min(cls.len());
-    if n == 0 {
-        return;
-    }
-    // a run of background is written and dropped again (no branch)
-    let emit = |runs: &mut Vec<Run>, start: usize, end: usize, mask: u8| {
-        let k = runs.len();
-        runs.push(Run {
-            y,
-            x0: (x0 + start) as u16,
-            x1: (x0 + end) as u16,
-            mask,
-        });
-        runs.truncate(k + (mask != 0) as usize);
-    };
-    runs.reserve(n + 1);
-    let (mut start, mut cur) = (0usize, cls[0]);
-    let mut c = 1;
-    while c < n {
-        let end = (c + 64).min(n);
-        let mut bits = 0u64;
-        let mut p = c;
-        if c + 64 <= cls.len() {
-            // a whole block whatever the span's length: no loop exit for
-            // the branch predictor to miss
-            bits = boundaries64(cls, c);
-            p = end;
-        }
-        while p < end && p + 8 <= cls.len() {
-            // (bits past `end` fall off the word or are masked below)
-            bits |= word_boundaries(cls, p) << (p - c);
-            p += 8;
-        }
-        while p < end {
-            bits |= ((cls[p] != cls[p - 1]) as u64) << (p - c);
-            p += 1;
-        }
-        bits &= u64::MAX >> (64 - (end - c));
-        while bits != 0 {
-            let q = c + bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            emit(runs, start, q, cur);
-            start = q;
-            cur = cls[q];
-        }
-        c = end;
-    }
-    emit(runs, start, n, cur);
 }
 
 #[cfg(test)]
@@ -1538,12 +1529,15 @@ mod tests {
     }
 
     #[test]
-    fn block_boundaries_are_the_changes_of_class() {
+    fn row_runs_are_the_maximal_runs_of_each_bit() {
+        // rows of random classes (changing with the given odds, some in
+        // one bit only) of every length up to 200, at any offset, with
+        // other classes past the row's end: per bit, the runs are the
+        // maximal runs of the pixels with that bit, after what the list
+        // held before
         let mut next = xorshift(99);
-        for density in [1u64, 3, 10, 50] {
-            // classes that change with the given odds (in 64), some
-            // differing from their neighbour in one bit only
-            let mut cls = vec![0u8; 200];
+        for density in [1u64, 3, 10, 50, 64] {
+            let mut cls = vec![0u8; 300];
             for i in 1..cls.len() {
                 cls[i] = if next() % 64 < density {
                     cls[i - 1] ^ (1 << (next() % 8))
@@ -1551,13 +1545,89 @@ mod tests {
                     cls[i - 1]
                 };
             }
-            for c in 1..=cls.len() - 64 {
-                let want = (0..64).fold(0u64, |b, k| {
-                    b | ((cls[c + k] != cls[c + k - 1]) as u64) << k
-                });
-                assert_eq!(boundaries64(&cls, c), want, "at {c}");
-                assert_eq!(boundaries64_words(&cls, c), want, "at {c}");
+            for n in 0..=200 {
+                let from = (next() % 40) as usize;
+                // without room past the row: the last block is copied
+                let tight = next() % 2 == 0;
+                let row = if tight {
+                    &cls[from..from + n]
+                } else {
+                    &cls[from..]
+                };
+                let (x0, y) = ((next() % 300) as usize, (next() % 500) as u16);
+                let mut lists = Lists::default();
+                lists.data[3].push((0, 0, 1));
+                encode_row::<8>(row, n, x0, y, &mut lists);
+                for k in 0..8 {
+                    let mut want: Vec<(u16, u16, u16)> =
+                        if k == 3 { vec![(0, 0, 1)] } else { Vec::new() };
+                    let mut i = 0;
+                    while i < n {
+                        if row[i] >> k & 1 == 0 {
+                            i += 1;
+                            continue;
+                        }
+                        let a = i;
+                        while i < n && row[i] >> k & 1 == 1 {
+                            i += 1;
+                        }
+                        want.push((y, (x0 + a) as u16, (x0 + i) as u16));
+                    }
+                    assert_eq!(lists.get(k), &want[..], "bit {k}, {n} classes");
+                }
+                // the colours' bits only: the others stay empty
+                let mut colours = Lists::default();
+                encode_row::<COLOURS>(row, n, x0, y, &mut colours);
+                assert_eq!(colours.get(2), lists.get(2));
+                assert!((COLOURS..8).all(|k| colours.get(k).is_empty()));
             }
+        }
+    }
+
+    #[test]
+    fn bit_words_gather_one_bit_of_each_byte() {
+        let mut next = xorshift(7);
+        for _ in 0..200 {
+            let words: [u64; 8] = std::array::from_fn(|_| next());
+            for k in 0..8 {
+                let want = (0..64).fold(0u64, |m, i| {
+                    m | ((words[i / 8] >> (8 * (i % 8) + k)) & 1) << i
+                });
+                assert_eq!(bit_word(&words, k), want, "bit {k}");
+                assert_eq!(bit_word_scalar(&words, k), want, "bit {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn merged_runs_are_in_order_and_touching_ones_joined() {
+        // the runs of random rows split at random places into two lists:
+        // merging them gives the runs of the whole rows
+        let mut next = xorshift(4242);
+        for _ in 0..300 {
+            let (w, h) = (1 + (next() % 90) as usize, 1 + (next() % 6) as usize);
+            let px: Vec<u8> = (0..w * h).map(|_| (next() % 3 == 0) as u8).collect();
+            let mut whole = Lists::default();
+            let (mut a, mut b) = (Lists::default(), Lists::default());
+            for y in 0..h {
+                let row = &px[y * w..(y + 1) * w];
+                encode_row::<1>(row, w, 0, y as u16, &mut whole);
+                // spans of the row alternately to each list
+                let mut x = 0;
+                let mut to_a = next() % 2 == 0;
+                while x < w {
+                    let len = 1 + (next() % 20) as usize;
+                    let e = (x + len).min(w);
+                    let l = if to_a { &mut a } else { &mut b };
+                    encode_row::<1>(&row[x..e], e - x, x, y as u16, l);
+                    to_a = !to_a;
+                    x = e;
+                }
+            }
+            let mut merged = Vec::new();
+            let mut runs = a.data[0].clone();
+            merge_runs(&mut runs, &b.data[0], &mut merged);
+            assert_eq!(runs, whole.data[0]);
         }
     }
 
@@ -1586,9 +1656,12 @@ mod tests {
                 sg.region_blobs(w, h, &rows, 1, 26);
             }
             assert_eq!(wide.coarse_blobs, base.coarse_blobs, "{w} x {h}");
-            assert_eq!(wide.runs(), base.runs(), "{w} x {h}");
+            for c in ColourName::ALL {
+                assert_eq!(wide.colour_runs(c), base.colour_runs(c), "{w} x {h}");
+            }
             assert_eq!(wide.blobs, base.blobs, "{w} x {h}");
-            assert!(!base.runs().is_empty() && !base.coarse_blobs[1].is_empty());
+            assert!(!base.colour_runs(ColourName::Yellow).is_empty());
+            assert!(!base.coarse_blobs[1].is_empty());
         }
     }
 
@@ -1612,8 +1685,10 @@ mod tests {
             let mut fine = Segmenter::new();
             let all = [(0, 0, w - 1, h - 1)];
             fine.fine(&rgb, w, h, &rows, &all, &lut, Smoothing::Binomial3x3);
-            assert!(!full.runs().is_empty());
-            assert_eq!(fine.runs(), full.runs(), "{w} x {h}");
+            assert!(!full.colour_runs(ColourName::Yellow).is_empty());
+            for c in ColourName::ALL {
+                assert_eq!(fine.colour_runs(c), full.colour_runs(c), "{w} x {h}");
+            }
         }
     }
 
@@ -1644,6 +1719,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (*c >> 33) as usize
         };
+        let mut runs = 0;
         for _ in 0..50 {
             let mut rects = |n: usize| -> Vec<(usize, usize, usize, usize)> {
                 (0..n)
@@ -1677,10 +1753,15 @@ mod tests {
                 }
             }
             assert_eq!(sg.fine_pixels(), want, "{first:?} then {more:?}");
-            // runs stay in row order, then x order, as union-find needs
-            let r = sg.runs();
-            assert!(r.windows(2).all(|p| (p[0].y, p[0].x1) <= (p[1].y, p[1].x0)));
+            // runs stay in row order, then x order, none touching
+            // another, as union-find needs
+            for c in ColourName::ALL {
+                let r = sg.colour_runs(c);
+                runs += r.len();
+                assert!(r.windows(2).all(|p| (p[0].0, p[0].2) < (p[1].0, p[1].1)));
+            }
         }
+        assert!(runs > 0);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use vision::click::{Click, fit_clicks};
-use vision::colour::{ColourLut, colour_bit};
+use vision::colour::ColourLut;
 use vision::segment::Segmenter;
 use vision::{Calibration, ColourName, Detections, Detector, DetectorParams, HsvRange, RgbFrame};
 
@@ -40,15 +40,12 @@ pub fn mask(
         DetectorParams::default().smoothing,
         u32::MAX,
     );
-    let bit = colour_bit(colour);
     let mut out = vec![0u8; w * h];
     let mut count = 0;
-    for run in seg.runs() {
-        if run.mask & bit != 0 {
-            let row = run.y as usize * w;
-            out[row + run.x0 as usize..row + run.x1 as usize].fill(255);
-            count += (run.x1 - run.x0) as usize;
-        }
+    for &(y, x0, x1) in seg.colour_runs(colour) {
+        let row = y as usize * w;
+        out[row + x0 as usize..row + x1 as usize].fill(255);
+        count += (x1 - x0) as usize;
     }
     Ok((out, count))
 }
