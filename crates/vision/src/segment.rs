@@ -1051,10 +1051,7 @@ fn components(
     let mut c0 = 0usize;
     while c0 < n {
         let y = crun[c0].0;
-        let mut c1 = c0;
-        while c1 < n && crun[c1].0 == y {
-            c1 += 1;
-        }
+        let c1 = c0 + crun[c0..].iter().position(|r| r.0 != y).unwrap_or(n - c0);
         if p1 > p0 && crun[p0].0 + 1 == y {
             // one merge-like walk over both rows: each step looks at one
             // pair and moves past the run that ends first (no inner loops,
@@ -1084,31 +1081,29 @@ fn components(
     for &(a, b) in &edges[..e] {
         union(parent, a, b);
     }
-    acc.clear();
-    acc.resize(
-        n,
-        Acc {
-            area: 0,
-            sx: 0,
-            sy: 0,
-            x_min: u16::MAX,
-            y_min: u16::MAX,
-            x_max: 0,
-            y_max: 0,
-        },
-    );
     // every run's parent is a run before it (roots are the first of their
     // set): in index order, a parent's parent is already its root
-    for i in 0..n {
-        parent[i] = parent[parent[i] as usize];
-    }
+    const EMPTY: Acc = Acc {
+        area: 0,
+        sx: 0,
+        sy: 0,
+        x_min: u16::MAX,
+        y_min: u16::MAX,
+        x_max: 0,
+        y_max: 0,
+    };
+    acc.clear();
+    acc.resize(n, EMPTY);
+    let parent = &mut parent[..n];
     for (i, &(y, x0, x1)) in crun.iter().enumerate() {
-        let root = parent[i] as usize;
+        let root = parent[parent[i] as usize];
+        parent[i] = root;
         let len = (x1 - x0) as u32;
-        let a = &mut acc[root];
+        let a = &mut acc[root as usize];
         a.area += len;
-        // sum of x over x0..x1; (x0 + x1 - 1) * len is always even
-        a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64 / 2;
+        // twice the sum of x over x0..x1, (x0 + x1 - 1) * len (halved
+        // at the end)
+        a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64;
         a.sy += y as u64 * len as u64;
         a.x_min = a.x_min.min(x0);
         a.x_max = a.x_max.max(x1 - 1);
@@ -1123,19 +1118,17 @@ fn components(
     }
     for &i in &parent[..k] {
         let a = &acc[i as usize];
-        {
-            out.push(Blob {
-                colour: c,
-                area: a.area,
-                cx: a.sx as f64 / a.area as f64,
-                cy: a.sy as f64 / a.area as f64,
-                x_min: a.x_min,
-                y_min: a.y_min,
-                x_max: a.x_max,
-                y_max: a.y_max,
-                clipped: false,
-            });
-        }
+        out.push(Blob {
+            colour: c,
+            area: a.area,
+            cx: (a.sx / 2) as f64 / a.area as f64,
+            cy: a.sy as f64 / a.area as f64,
+            x_min: a.x_min,
+            y_min: a.y_min,
+            x_max: a.x_max,
+            y_max: a.y_max,
+            clipped: false,
+        });
     }
 }
 
