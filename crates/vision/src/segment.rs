@@ -78,6 +78,12 @@ pub struct Segmenter {
     coarse_runs: Lists,
     /// Region classified at full resolution, one byte per 2 x 2 cell.
     roi: Vec<u8>,
+    /// Cells a row of `roi` holds.
+    roi_w: usize,
+    /// Per cell row touched since the last [`Segmenter::fine`], the cell
+    /// range `(row, lo, hi)` marked in `roi`: the next frame clears only
+    /// those (the region is a small part of the frame).
+    marked: Vec<(usize, usize, usize)>,
     /// Per row, the x intervals classified at full resolution.
     spans: Vec<(u16, u16, u16)>,
     /// Per cell row, the x range of cells newly added to the region.
@@ -352,11 +358,21 @@ impl Segmenter {
         smoothing: Smoothing,
     ) {
         self.spans.clear();
-        self.roi.clear();
+        let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
+        if self.roi_w == cw && self.roi.len() == cw * ch {
+            // the last frame's region only
+            for &(cy, lo, hi) in &self.marked {
+                self.roi[cy * cw + lo..=cy * cw + hi].fill(0);
+            }
+        } else {
+            self.roi.clear();
+            self.roi.resize(cw * ch, 0);
+            self.roi_w = cw;
+        }
+        self.marked.clear();
         if !self.start_pass(rgb, width, height) {
             return;
         }
-        self.roi.resize(width.div_ceil(2) * height.div_ceil(2), 0);
         self.classify_rects(rgb, width, height, rows, rects, lut, smoothing);
     }
 
@@ -601,6 +617,7 @@ impl Segmenter {
             if lo > hi {
                 continue;
             }
+            self.marked.push((cy, lo, hi));
             intervals.clear();
             let row = &mut self.roi[cy * cw..(cy + 1) * cw];
             let mut cx = lo;
@@ -1713,6 +1730,7 @@ mod tests {
             (*c >> 33) as usize
         };
         let mut runs = 0;
+        let mut sg = Segmenter::new();
         for _ in 0..50 {
             let mut rects = |n: usize| -> Vec<(usize, usize, usize, usize)> {
                 (0..n)
@@ -1728,7 +1746,7 @@ mod tests {
             );
             let first = rects(n1);
             let more = rects(n2);
-            let mut sg = Segmenter::new();
+            // one segmenter for all: each frame's region starts empty
             sg.fine(&rgb, w, h, &rows, &first, &lut, Smoothing::Binomial3x3);
             sg.extend(&rgb, w, h, &rows, &more, &lut, Smoothing::Binomial3x3);
             let mut want = 0;
