@@ -428,29 +428,15 @@ impl Segmenter {
     ) {
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
             let mut out = std::mem::take(&mut self.blobs[i]);
-            self.split_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
+            self.region_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
             self.blobs[i] = out;
         }
     }
 
-    /// As [`Segmenter::region_blobs`], the blobs of one colour, to `out`.
+    /// As [`Segmenter::region_blobs`], the blobs of one colour (from its
+    /// runs, clipped marks set), to `out`.
     #[allow(clippy::too_many_arguments)]
     pub fn region_colour_blobs(
-        &mut self,
-        c: ColourName,
-        width: usize,
-        height: usize,
-        rows: &[(u16, u16)],
-        min_area: u32,
-        check_side: u32,
-        out: &mut Vec<Blob>,
-    ) {
-        self.split_colour_blobs(c, width, height, rows, min_area, check_side, out);
-    }
-
-    /// Blobs of colour `c` from its runs, clipped marks set.
-    #[allow(clippy::too_many_arguments)]
-    fn split_colour_blobs(
         &mut self,
         c: ColourName,
         width: usize,
@@ -904,11 +890,14 @@ fn encode_row<const B: usize>(cls: &[u8], n: usize, x0: usize, y: u16, lists: &m
     let mut c = 0;
     while c < n {
         let len = (n - c).min(64);
-        let mut tmp = [0u8; 64];
+        // a copy only for a block the row's bytes do not cover
+        let tmp: [u8; 64];
         let block: &[u8; 64] = match cls.get(c..c + 64) {
             Some(b) => b.try_into().expect("64 classes"),
             None => {
-                tmp[..len].copy_from_slice(&cls[c..c + len]);
+                let mut t = [0u8; 64];
+                t[..len].copy_from_slice(&cls[c..c + len]);
+                tmp = t;
                 &tmp
             }
         };
@@ -967,8 +956,7 @@ fn encode_row<const B: usize>(cls: &[u8], n: usize, x0: usize, y: u16, lists: &m
 fn bit_word(words: &[u64; 8], k: usize) -> u64 {
     #[cfg(target_arch = "x86_64")]
     {
-        // SSE2 is part of every x86-64 CPU (the target's baseline): the
-        // bit shifted to each byte's top, sixteen bytes a move mask
+        // the bit shifted to each byte's top, sixteen bytes a move mask
         use std::arch::x86_64::{
             _mm_cvtsi32_si128, _mm_movemask_epi8, _mm_set_epi64x, _mm_sll_epi16,
         };
