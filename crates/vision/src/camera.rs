@@ -47,6 +47,22 @@ impl CameraModel {
         (xd, yd)
     }
 
+    /// Jacobian of [`CameraModel::distort_normalised`] at (x, y):
+    /// `[dxd/dx, dxd/dy, dyd/dx, dyd/dy]`.
+    pub fn jacobian(&self, x: f64, y: f64) -> [f64; 4] {
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        // d radial / d (r^2)
+        let dr = self.k1 + r2 * (2.0 * self.k2 + 3.0 * self.k3 * r2);
+        let cross = 2.0 * (x * y * dr + self.p1 * x + self.p2 * y);
+        [
+            radial + 2.0 * x * x * dr + 2.0 * self.p1 * y + 6.0 * self.p2 * x,
+            cross,
+            cross,
+            radial + 2.0 * y * y * dr + 6.0 * self.p1 * y + 2.0 * self.p2 * x,
+        ]
+    }
+
     /// Ideal (undistorted) pixel -> raw pixel.
     pub fn distort_px(&self, p: [f64; 2]) -> [f64; 2] {
         let x = (p[0] - self.cx) / self.fx;
@@ -56,8 +72,9 @@ impl CameraModel {
     }
 
     /// Raw pixel -> ideal (undistorted) pixel. Newton iteration on the
-    /// forward model (converges to well under 1e-6 px inside the image for
-    /// lenses like the 2016 one); falls back to the last iterate.
+    /// forward model with its analytic Jacobian (converges to well under
+    /// 1e-6 px inside the image for lenses like the 2016 one); falls back
+    /// to the last iterate.
     pub fn undistort_px(&self, p: [f64; 2]) -> [f64; 2] {
         let xd = (p[0] - self.cx) / self.fx;
         let yd = (p[1] - self.cy) / self.fy;
@@ -68,12 +85,7 @@ impl CameraModel {
             if ex * ex + ey * ey < 1e-20 {
                 break;
             }
-            // numeric Jacobian of the forward model
-            let h = 1e-7;
-            let (ax, ay) = self.distort_normalised(x + h, y);
-            let (bx, by) = self.distort_normalised(x, y + h);
-            let (j11, j21) = ((ax - fx) / h, (ay - fy) / h);
-            let (j12, j22) = ((bx - fx) / h, (by - fy) / h);
+            let [j11, j12, j21, j22] = self.jacobian(x, y);
             let det = j11 * j22 - j12 * j21;
             if !det.is_finite() || det.abs() < 1e-12 {
                 break;
@@ -176,6 +188,62 @@ mod tests {
                 assert!(
                     (back[0] - raw[0]).abs() < 1e-6 && (back[1] - raw[1]).abs() < 1e-6,
                     "{raw:?} -> {ideal:?} -> {back:?}"
+                );
+            }
+        }
+    }
+
+    /// A lens with every coefficient (the 2016 one has no tangential or
+    /// k3 terms to speak of).
+    fn strong_lens() -> CameraModel {
+        CameraModel {
+            fx: 500.0,
+            fy: 480.0,
+            cx: 322.0,
+            cy: 236.0,
+            k1: -0.31,
+            k2: 0.12,
+            p1: 0.004,
+            p2: -0.003,
+            k3: -0.02,
+        }
+    }
+
+    #[test]
+    fn jacobian_is_that_of_the_forward_model() {
+        let cam = strong_lens();
+        let h = 1e-6;
+        for (x, y) in [
+            (0.0, 0.0),
+            (0.3, -0.2),
+            (-0.55, 0.41),
+            (0.62, 0.47),
+            (-0.1, -0.6),
+        ] {
+            let (fx, fy) = cam.distort_normalised(x, y);
+            let (ax, ay) = cam.distort_normalised(x + h, y);
+            let (bx, by) = cam.distort_normalised(x, y + h);
+            let numeric = [(ax - fx) / h, (bx - fx) / h, (ay - fy) / h, (by - fy) / h];
+            let j = cam.jacobian(x, y);
+            for k in 0..4 {
+                assert!(
+                    (j[k] - numeric[k]).abs() < 1e-5,
+                    "({x}, {y}) {k}: {j:?} vs {numeric:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn undistort_inverts_a_strong_lens() {
+        let cam = strong_lens();
+        for y in (0..480).step_by(48) {
+            for x in (0..640).step_by(48) {
+                let raw = [x as f64, y as f64];
+                let back = cam.distort_px(cam.undistort_px(raw));
+                assert!(
+                    (back[0] - raw[0]).abs() < 1e-6 && (back[1] - raw[1]).abs() < 1e-6,
+                    "{raw:?} -> {back:?}"
                 );
             }
         }

@@ -705,7 +705,10 @@ const BALL_MARGIN_PX: f64 = 8.0;
 
 /// Full-resolution windows, the reach of the ball's group-of-dots rule
 /// plus a dot, around every red blob of the fine pass that can be the ball
-/// by its own rules (size, shape, fill, whole, on the pitch).
+/// by its own rules (size, shape, fill, whole, on the pitch). The rule
+/// looks at dots by their distance from the blob's centroid, so each
+/// window is a disc, pushed as one strip of rows a cell (2 px) tall at a
+/// time.
 fn ball_windows(
     red: &[Blob],
     fg: &FrameGeometry,
@@ -716,19 +719,70 @@ fn ball_windows(
     let reach = 2.8 * p.dot_distance_px * s + 8.0 * s;
     for b in red {
         if ball::ball_shaped(b, p, s) && fg.on_pitch(centroid(b)) {
-            out.push((
-                (b.cx - reach).max(0.0) as usize,
-                (b.cy - reach).max(0.0) as usize,
-                (b.cx + reach).max(0.0) as usize,
-                (b.cy + reach).max(0.0) as usize,
-            ));
+            disc_strips(centroid(b), reach, out);
         }
+    }
+}
+
+/// The pixels within `r` of `c` as inclusive rectangles `(x0, y0, x1, y1)`
+/// of whole 2 x 2 cells, one per cell row (each as wide as the disc's
+/// widest row in it).
+fn disc_strips(c: [f64; 2], r: f64, out: &mut Vec<(usize, usize, usize, usize)>) {
+    let y_lo = ((c[1] - r).ceil().max(0.0) as usize) & !1;
+    let y_hi = (c[1] + r).floor();
+    if y_hi < 0.0 {
+        return;
+    }
+    let mut y = y_lo;
+    while y as f64 <= y_hi {
+        // the strip's row nearest the centre
+        let near = (c[1].clamp(y as f64, y as f64 + 1.0) - c[1]).abs();
+        let half = (r * r - near * near).max(0.0).sqrt();
+        let (x0, x1) = ((c[0] - half).ceil(), (c[0] + half).floor());
+        if x1 >= 0.0 && x0 <= x1 {
+            out.push((x0.max(0.0) as usize, y, x1 as usize, y + 1));
+        }
+        y += 2;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn disc_strips_cover_the_disc_in_whole_cells() {
+        for (c, r) in [
+            ([100.0, 80.0], 38.8),
+            ([100.3, 81.6], 30.2),
+            ([5.5, 3.0], 20.0),
+            ([630.0, 470.5], 12.5),
+        ] {
+            let mut strips = Vec::new();
+            disc_strips(c, r, &mut strips);
+            let inside = |x: usize, y: usize| {
+                strips
+                    .iter()
+                    .any(|&(x0, y0, x1, y1)| x >= x0 && x <= x1 && y >= y0 && y <= y1)
+            };
+            let (mut covered, mut extra) = (0, 0);
+            for y in 0..600 {
+                for x in 0..800 {
+                    let d = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt();
+                    match (d <= r, inside(x, y)) {
+                        (true, false) => panic!("({x}, {y}) of the disc {c:?} {r} is left out"),
+                        (true, true) => covered += 1,
+                        (false, true) => extra += 1,
+                        _ => {}
+                    }
+                }
+            }
+            // strips start on even rows, and hold no more than the rows'
+            // pairing adds
+            assert!(strips.iter().all(|s| s.1 % 2 == 0 && s.3 == s.1 + 1));
+            assert!(extra < covered / 4, "{c:?} {r}: {extra} beyond {covered}");
+        }
+    }
 
     #[test]
     fn screen_angles_follow_the_convention() {
