@@ -92,6 +92,62 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
         *o = table_index(p[0] as u32, p[1] as u32, p[2] as u32);
     }
 }
+/// [`bins_index`] in 256-bit vectors, eight colours a step (the last step
+/// overlapping the one before; fewer than eight colours as `bins_index`):
+/// each colour's bytes shuffled to `b, g, r, 0`, then two multiply-adds
+/// give `b + 64 g` and `r` in 16 bits and `b + 64 g + 4096 r` in 32.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(unsafe_code)]
+pub unsafe fn bins_index_avx2(bins: &[u8], out: &mut [u32]) {
+    use std::arch::x86_64::{
+        __m128i, __m256i, _mm_loadu_si128, _mm256_madd_epi16, _mm256_maddubs_epi16,
+        _mm256_set_m128i, _mm256_setr_epi8, _mm256_setr_epi16, _mm256_shuffle_epi8,
+        _mm256_storeu_si256,
+    };
+    const _: () = assert!(LUT_BITS == 6, "the weights below are for 6-bit bins");
+    let n = out.len().min(bins.len() / 3);
+    if n < 8 {
+        bins_index(bins, out);
+        return;
+    }
+    // the low half holds bytes 0..16 (colours 0..4 at 0, 3, 6, 9), the
+    // high half bytes 8..24 (colours 4..8 at 4, 7, 10, 13)
+    let order = _mm256_setr_epi8(
+        2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, //
+        6, 5, 4, -1, 9, 8, 7, -1, 12, 11, 10, -1, 15, 14, 13, -1,
+    );
+    let w8 = _mm256_setr_epi8(
+        1, 64, 1, 0, 1, 64, 1, 0, 1, 64, 1, 0, 1, 64, 1, 0, //
+        1, 64, 1, 0, 1, 64, 1, 0, 1, 64, 1, 0, 1, 64, 1, 0,
+    );
+    let w16 = _mm256_setr_epi16(
+        1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096,
+    );
+    let mut x = 0;
+    loop {
+        let at = x.min(n - 8);
+        let p: &[u8; 24] = bins[3 * at..3 * at + 24].try_into().expect("24 bytes");
+        let o: &mut [u32; 8] = (&mut out[at..at + 8]).try_into().expect("8 indices");
+        // SAFETY: the loads read bytes 0..16 and 8..24 of the 24-byte `p`,
+        // the store writes the 32 bytes of `o`
+        unsafe {
+            let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
+            let hi = _mm_loadu_si128(p.as_ptr().add(8) as *const __m128i);
+            let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
+            let i = _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16);
+            _mm256_storeu_si256(o.as_mut_ptr() as *mut __m256i, i);
+        }
+        if at == n - 8 {
+            break;
+        }
+        x += 8;
+    }
+}
+
 /// Coarse table indices (see [`ColourLut::classify_coarse`]) of the
 /// colours at the start of each `stride`-byte step of `rgb`, as many as
 /// `out` holds.
@@ -317,6 +373,36 @@ impl ColourLut {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_indices_are_those_of_bins_index() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for n in 0..80usize {
+            // bins of every value, a stray byte past the last colour, and
+            // an index buffer as long as the colours or one shorter
+            let bins: Vec<u8> = (0..3 * n + 2).map(|_| (next() % 64) as u8).collect();
+            for m in [n, n.saturating_sub(1)] {
+                let (mut want, mut got) = (vec![7u32; m + 1], vec![7u32; m + 1]);
+                bins_index(&bins, &mut want[..m]);
+                // SAFETY: AVX2 checked above
+                #[allow(unsafe_code)]
+                unsafe {
+                    bins_index_avx2(&bins, &mut got[..m])
+                };
+                assert_eq!(got, want, "{n} colours, {m} indices");
+            }
+        }
+    }
 
     /// [`rgb_to_hsv`] as OpenCV's floating-point formula states it (the
     /// reference the integer version is tested against).

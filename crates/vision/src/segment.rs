@@ -783,6 +783,17 @@ impl Segmenter {
         let (i0, i1) = self.idx.split_at_mut(width);
         for (i, q, c) in [(i0, q0, c0), (i1, q1, c1)].into_iter().take(N) {
             let i = &mut i[..n];
+            #[cfg(target_arch = "x86_64")]
+            if self.wide {
+                // SAFETY: `wide` is set only where the CPU has AVX2
+                #[allow(unsafe_code)]
+                unsafe {
+                    crate::colour::bins_index_avx2(q, i)
+                };
+            } else {
+                bins_index(q, i);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
             bins_index(q, i);
             lookup(i, c, |i| lut.classify_index(i));
         }
