@@ -161,12 +161,16 @@ pub fn coarse_index<const STRIDE: usize>(rgb: &[u8], out: &mut [u16]) {
 pub const SHIFT: u32 = 8 - LUT_BITS;
 
 const COARSE_SIZE: usize = 1 << 15;
+/// The coarse table's length: an entry for every `u16` index, so that a
+/// lookup needs neither a mask nor a bounds check (indices from
+/// `COARSE_SIZE` on are never made, and never read into the cache).
+const COARSE_LEN: usize = 1 << 16;
 const COARSE_VOTES: u8 = 4;
 
 /// The 5-bit table: a class is in a bin when at least `COARSE_VOTES` of
 /// its eight 6-bit bins have it (a majority: about as strict as the full
 /// table, without its finer edges).
-fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_SIZE]> {
+fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_LEN]> {
     let mut counts = vec![[0u8; 5]; COARSE_SIZE];
     let levels = 1usize << LUT_BITS;
     for ri in 0..levels {
@@ -180,7 +184,7 @@ fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_SIZE]> {
             }
         }
     }
-    let mut out = Box::new([0u8; COARSE_SIZE]);
+    let mut out = Box::new([0u8; COARSE_LEN]);
     for (o, c) in out.iter_mut().zip(&counts) {
         *o = c.iter().enumerate().fold(
             0u8,
@@ -199,7 +203,7 @@ pub struct ColourLut {
     /// 32 x 32 x 32 (32 KiB, stays in the first-level cache): each bin has
     /// the classes of most of its 2 x 2 x 2 bins of `table`, for the coarse
     /// pass of coarse-to-fine segmentation.
-    coarse: Box<[u8; COARSE_SIZE]>,
+    coarse: Box<[u8; COARSE_LEN]>,
     /// Per bin of `table`, the bins' stricter marker levels
     /// ([`reseg_levels`]) for re-segmenting merged dots: bit `k` level
     /// `k + 1` of pink, bit `4 + k` that of green. 256 KiB.
@@ -343,7 +347,7 @@ impl ColourLut {
     /// [`coarse_index`]).
     #[inline(always)]
     pub fn classify_coarse_index(&self, i: u16) -> u8 {
-        self.coarse[i as usize & (COARSE_SIZE - 1)]
+        self.coarse[i as usize]
     }
 
     /// Class mask of a colour given by its table index (see
