@@ -719,17 +719,17 @@ fn ball_windows(
     let reach = 2.8 * p.dot_distance_px * s + 8.0 * s;
     for b in red {
         if ball::ball_shaped(b, p, s) && fg.on_pitch(centroid(b)) {
-            disc_strips(centroid(b), reach, out);
+            disc_strips(centroid(b), reach, fg.rows.len(), out);
         }
     }
 }
 
-/// The pixels within `r` of `c` as inclusive rectangles `(x0, y0, x1, y1)`
-/// of whole 2 x 2 cells, one per cell row (each as wide as the disc's
-/// widest row in it).
-fn disc_strips(c: [f64; 2], r: f64, out: &mut Vec<(usize, usize, usize, usize)>) {
+/// The pixels within `r` of `c` in rows `0..height` as inclusive
+/// rectangles `(x0, y0, x1, y1)` of whole 2 x 2 cells, one per cell row
+/// (each as wide as the disc's widest row in it).
+fn disc_strips(c: [f64; 2], r: f64, height: usize, out: &mut Vec<(usize, usize, usize, usize)>) {
     let y_lo = ((c[1] - r).ceil().max(0.0) as usize) & !1;
-    let y_hi = (c[1] + r).floor();
+    let y_hi = (c[1] + r).floor().min(height as f64 - 1.0);
     if y_hi < 0.0 {
         return;
     }
@@ -759,7 +759,7 @@ mod tests {
             ([630.0, 470.5], 12.5),
         ] {
             let mut strips = Vec::new();
-            disc_strips(c, r, &mut strips);
+            disc_strips(c, r, 600, &mut strips);
             let inside = |x: usize, y: usize| {
                 strips
                     .iter()
@@ -782,6 +782,13 @@ mod tests {
             assert!(strips.iter().all(|s| s.1 % 2 == 0 && s.3 == s.1 + 1));
             assert!(extra < covered / 4, "{c:?} {r}: {extra} beyond {covered}");
         }
+        // rows past the frame's last are left out
+        let mut strips = Vec::new();
+        disc_strips([100.0, 470.0], 38.8, 480, &mut strips);
+        assert_eq!(strips.last().map(|s| s.3), Some(479));
+        strips.clear();
+        disc_strips([100.0, 100.0], 1e12, 480, &mut strips);
+        assert_eq!(strips.len(), 240);
     }
 
     #[test]
