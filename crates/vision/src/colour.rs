@@ -200,9 +200,10 @@ fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_LEN]> {
 #[derive(Clone)]
 pub struct ColourLut {
     table: Box<[u8; LUT_SIZE]>,
-    /// 32 x 32 x 32 (32 KiB, stays in the first-level cache): each bin has
-    /// the classes of most of its 2 x 2 x 2 bins of `table`, for the coarse
-    /// pass of coarse-to-fine segmentation.
+    /// 32 x 32 x 32 (32 KiB read, which stays in the first-level cache;
+    /// the box is `COARSE_LEN` long): each bin has the classes of most of
+    /// its 2 x 2 x 2 bins of `table`, for the coarse pass of coarse-to-fine
+    /// segmentation.
     coarse: Box<[u8; COARSE_LEN]>,
     /// Per bin of `table`, the bins' stricter marker levels
     /// ([`reseg_levels`]) for re-segmenting merged dots: bit `k` level

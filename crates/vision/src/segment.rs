@@ -1243,8 +1243,9 @@ fn lookup<I: Copy>(idx: &[I], cls: &mut [u8], class: impl Fn(I) -> u8) {
 const CELL_W: usize = 2;
 const CELL_H: usize = 4;
 
-/// Bytes a row of classes has past its last pixel, read by [`encode_row`]
-/// (a block of 64 classes and one word past it).
+/// Bytes a row of classes has past its last pixel, so that [`encode_row`]
+/// reads a row's last block of 64 classes in place (without them it reads
+/// a copy).
 const RUN_SLACK: usize = 72;
 
 /// `[lo, hi)` grown to a multiple of `n` long within `[min, max)` (or to
