@@ -105,12 +105,14 @@ pub struct Segmenter {
 #[derive(Debug, Clone, Copy)]
 struct Acc {
     area: u32,
+    /// Leftmost pixel, pixel past the rightmost, bottom row (the top row
+    /// is the root run's).
+    x_min: u32,
+    x_end: u32,
+    y_max: u32,
+    /// Sums of x (twice) and y over the pixels.
     sx: u64,
     sy: u64,
-    x_min: u16,
-    y_min: u16,
-    x_max: u16,
-    y_max: u16,
 }
 
 /// Does this CPU run the 256-bit vector (AVX2) versions of the hot loops?
@@ -1059,6 +1061,7 @@ fn components(
     if edges.len() < 2 * n + 1 {
         edges.resize(2 * n + 1, (0, 0));
     }
+    let edges = &mut edges[..2 * n + 1];
     let mut e = 0;
     parent.clear();
     parent.extend(0..n as u32);
@@ -1067,7 +1070,10 @@ fn components(
     let mut c0 = 0usize;
     while c0 < n {
         let y = crun[c0].0;
-        let c1 = c0 + crun[c0..].iter().position(|r| r.0 != y).unwrap_or(n - c0);
+        let mut c1 = c0 + 1;
+        while c1 < n && crun[c1].0 == y {
+            c1 += 1;
+        }
         if p1 > p0 && crun[p0].0 + 1 == y {
             // one merge-like walk over both rows: each step looks at one
             // pair and moves past the run that ends first (no inner loops,
@@ -1076,11 +1082,14 @@ fn components(
             // The touching pairs are collected without a branch (each
             // step writes one, which counts only if the runs touch), and
             // joined after the walk.
+            let (cur, prev) = (&crun[..c1], &crun[..p1]);
             let (mut i, mut j) = (c0, p0);
-            while i < c1 && j < p1 {
-                let (_, x0, x1) = crun[i];
-                let (_, px0, px1) = crun[j];
-                edges[e] = (i as u32, j as u32);
+            while i < cur.len() && j < prev.len() {
+                let (_, x0, x1) = cur[i];
+                let (_, px0, px1) = prev[j];
+                if let Some(slot) = edges.get_mut(e) {
+                    *slot = (i as u32, j as u32);
+                }
                 e += ((x0 <= px1) & (px0 <= x1)) as usize;
                 // runs of a row neither overlap nor touch: the current one
                 // can still touch the next previous run only if it ends
@@ -1094,19 +1103,20 @@ fn components(
         p1 = c1;
         c0 = c1;
     }
-    for &(a, b) in &edges[..e] {
+    for &(a, b) in &edges[..e.min(edges.len())] {
         union(parent, a, b);
     }
     // every run's parent is a run before it (roots are the first of their
-    // set): in index order, a parent's parent is already its root
+    // set): in index order, a parent's parent is already its root. A
+    // root's run is its blob's first (its top row); the runs are taken in
+    // row order, so each blob's last run is on its bottom row
     const EMPTY: Acc = Acc {
         area: 0,
+        x_min: u32::MAX,
+        x_end: 0,
+        y_max: 0,
         sx: 0,
         sy: 0,
-        x_min: u16::MAX,
-        y_min: u16::MAX,
-        x_max: 0,
-        y_max: 0,
     };
     acc.clear();
     acc.resize(n, EMPTY);
@@ -1114,17 +1124,19 @@ fn components(
     for (i, &(y, x0, x1)) in crun.iter().enumerate() {
         let root = parent[parent[i] as usize];
         parent[i] = root;
-        let len = (x1 - x0) as u32;
-        let a = &mut acc[root as usize];
+        let (y, x0, x1) = (y as u32, x0 as u32, x1 as u32);
+        let len = x1 - x0;
+        let Some(a) = acc.get_mut(root as usize) else {
+            continue;
+        };
         a.area += len;
         // twice the sum of x over x0..x1, (x0 + x1 - 1) * len (halved
         // at the end)
-        a.sx += (x0 as u64 + x1 as u64 - 1) * len as u64;
+        a.sx += (x0 + x1 - 1) as u64 * len as u64;
         a.sy += y as u64 * len as u64;
         a.x_min = a.x_min.min(x0);
-        a.x_max = a.x_max.max(x1 - 1);
-        a.y_min = a.y_min.min(y);
-        a.y_max = a.y_max.max(y);
+        a.x_end = a.x_end.max(x1);
+        a.y_max = y;
     }
     // the roots large enough, gathered without a branch, then their blobs
     let mut k = 0;
@@ -1139,10 +1151,10 @@ fn components(
             area: a.area,
             cx: (a.sx / 2) as f64 / a.area as f64,
             cy: a.sy as f64 / a.area as f64,
-            x_min: a.x_min,
-            y_min: a.y_min,
-            x_max: a.x_max,
-            y_max: a.y_max,
+            x_min: a.x_min as u16,
+            y_min: crun[i as usize].0,
+            x_max: (a.x_end - 1) as u16,
+            y_max: a.y_max as u16,
             clipped: false,
         });
     }
