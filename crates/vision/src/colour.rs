@@ -160,10 +160,9 @@ pub fn coarse_index<const STRIDE: usize>(rgb: &[u8], out: &mut [u16]) {
 /// Bits a channel value is shifted right by to give its table bin.
 pub const SHIFT: u32 = 8 - LUT_BITS;
 
-const COARSE_SIZE: usize = 1 << 15;
 /// The coarse table's length: an entry for every `u16` index, so that a
 /// lookup needs neither a mask nor a bounds check (indices from
-/// `COARSE_SIZE` on are never made, and never read into the cache).
+/// `1 << 15` on are never made, and never read into the cache).
 const COARSE_LEN: usize = 1 << 16;
 const COARSE_VOTES: u8 = 4;
 
@@ -171,27 +170,224 @@ const COARSE_VOTES: u8 = 4;
 /// its eight 6-bit bins have it (a majority: about as strict as the full
 /// table, without its finer edges).
 fn coarse_table(table: &[u8; LUT_SIZE]) -> Box<[u8; COARSE_LEN]> {
-    let mut counts = vec![[0u8; 5]; COARSE_SIZE];
-    let levels = 1usize << LUT_BITS;
-    for ri in 0..levels {
-        for gi in 0..levels {
-            for bi in 0..levels {
-                let m = table[bin_index(ri, gi, bi)];
-                let c = &mut counts[((ri >> 1) << 10) | ((gi >> 1) << 5) | (bi >> 1)];
-                for (k, n) in c.iter_mut().enumerate() {
-                    *n += (m >> k) & 1;
+    let mut out: Box<[u8; COARSE_LEN]> = vec![0u8; COARSE_LEN]
+        .into_boxed_slice()
+        .try_into()
+        .expect("COARSE_LEN entries");
+    const HALF: usize = BINS / 2;
+    for cr in 0..HALF {
+        for cg in 0..HALF {
+            // the four rows of fine bins (2 cr + dr, 2 cg + dg, ..) that
+            // this row of coarse bins covers, two fine bins per coarse one
+            let rows = [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(dr, dg)| {
+                let at = bin_index(2 * cr + dr, 2 * cg + dg, 0);
+                &table[at..at + BINS]
+            });
+            let mut mask = [0u8; HALF];
+            for k in 0..ColourName::ALL.len() {
+                for (cb, m) in mask.iter_mut().enumerate() {
+                    let votes: u8 = rows
+                        .iter()
+                        .map(|r| ((r[2 * cb] >> k) & 1) + ((r[2 * cb + 1] >> k) & 1))
+                        .sum();
+                    *m |= ((votes >= COARSE_VOTES) as u8) << k;
                 }
             }
+            let at = (cr << 10) | (cg << 5);
+            out[at..at + HALF].copy_from_slice(&mask);
         }
     }
-    let mut out = Box::new([0u8; COARSE_LEN]);
-    for (o, c) in out.iter_mut().zip(&counts) {
-        *o = c.iter().enumerate().fold(
-            0u8,
-            |m, (k, &n)| if n >= COARSE_VOTES { m | (1 << k) } else { m },
-        );
-    }
     out
+}
+
+/// Bins a channel has.
+const BINS: usize = 1 << LUT_BITS;
+
+/// [`ColourLut::compensated`]'s correction of the bin centres: per channel
+/// the corrected value of each bin's centre, and whether a channel alone
+/// in its top bin stays at 255 (clipped in the reference too).
+struct Correction {
+    value: [[i32; BINS]; 3],
+    keep_clipped: [bool; 3],
+}
+
+impl Correction {
+    fn new(gains: [f64; 3]) -> Self {
+        let half = (1u32 << SHIFT) / 2;
+        let gains = gains.map(|g| if g.is_finite() && g > 0.0 { g } else { 1.0 });
+        Correction {
+            value: gains.map(|g| {
+                std::array::from_fn(|i| {
+                    let c = ((i as u32) << SHIFT) + half;
+                    let c = c.min(255) as f64;
+                    (c / g).round().clamp(0.0, 255.0) as i32
+                })
+            }),
+            keep_clipped: gains.map(|g| g > 1.0),
+        }
+    }
+}
+
+/// One [`HsvRange`] as branch-free comparisons of the quotients whose
+/// floors are H and S (see [`BinTests::classify_row`]): for an integer
+/// bound `k`, `floor(x) >= k` is `x >= k` and `floor(x) <= k` is
+/// `x < k + 1`.
+#[derive(Clone, Copy)]
+struct RangeTest {
+    /// The hue range crosses 180 -> 0: `h >= lo || h <= hi`.
+    wraps: bool,
+    h_lo: f32,
+    /// The upper bounds plus one.
+    h_end: f32,
+    s_lo: f32,
+    s_end: f32,
+    v_lo: f32,
+    v_hi: f32,
+}
+
+impl RangeTest {
+    fn new(r: &HsvRange) -> Self {
+        let wraps = r.max[0] >= 180 || r.min[0] > r.max[0];
+        let hi = if r.max[0] >= 180 {
+            r.max[0] - 180
+        } else {
+            r.max[0]
+        };
+        RangeTest {
+            wraps,
+            h_lo: r.min[0] as f32,
+            h_end: hi as f32 + 1.0,
+            s_lo: r.min[1] as f32,
+            s_end: r.max[1] as f32 + 1.0,
+            v_lo: r.min[2] as f32,
+            v_hi: r.max[2] as f32,
+        }
+    }
+
+    /// [`HsvRange::contains`] of `(floor(h), floor(s), v)`, without
+    /// branches.
+    #[inline(always)]
+    fn contains(&self, h: f32, s: f32, v: f32) -> bool {
+        let (a, b) = (h >= self.h_lo, h < self.h_end);
+        let hue = (a & b) | (self.wraps & (a | b));
+        hue & (s >= self.s_lo) & (s < self.s_end) & (v >= self.v_lo) & (v <= self.v_hi)
+    }
+}
+
+/// The tests of a table build: each colour's range, and the stricter
+/// re-segmentation levels of the two marker colours.
+struct BinTests {
+    colours: [RangeTest; 5],
+    markers: [(u8, [RangeTest; RESEG_LEVELS]); 2],
+}
+
+impl BinTests {
+    fn new(ranges: &[HsvRange; 5]) -> Self {
+        BinTests {
+            colours: ranges.each_ref().map(RangeTest::new),
+            markers: [ColourName::Pink, ColourName::Green].map(|c| {
+                let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
+                (
+                    colour_bit(c),
+                    reseg_levels(ranges[i]).each_ref().map(RangeTest::new),
+                )
+            }),
+        }
+    }
+
+    /// [`BinTests::classify_row`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn classify_row_avx2(
+        &self,
+        corr: &Correction,
+        ri: usize,
+        gi: usize,
+        table: &mut [u8; BINS],
+        levels: &mut [u8; BINS],
+    ) {
+        self.classify_row(corr, ri, gi, table, levels)
+    }
+
+    /// The classes and marker levels of bins `(ri, gi, 0..BINS)`, each
+    /// classified by its corrected centre colour. Every step is the same
+    /// arithmetic for every bin of the row (vector code). H and S are
+    /// left as the `f32` quotients whose floors [`rgb_to_hsv`] takes, and
+    /// compared as such ([`RangeTest`]): a numerator below 2^24 over a
+    /// divisor of at most 510 is at least 1/510 from an integer unless
+    /// it is one, the rounding error below 2^-16, so each comparison with
+    /// an integer bound is that of the exact quotient.
+    #[inline(always)]
+    fn classify_row(
+        &self,
+        corr: &Correction,
+        ri: usize,
+        gi: usize,
+        table: &mut [u8; BINS],
+        levels: &mut [u8; BINS],
+    ) {
+        let top = BINS - 1;
+        // channels in their top bin; one alone there keeps 255 if its
+        // gain brightens
+        let (rt, gt) = ((ri == top) as u32, (gi == top) as u32);
+        let value = |k: usize, i: usize, alone: bool| {
+            if alone && corr.keep_clipped[k] {
+                255
+            } else {
+                corr.value[k][i]
+            }
+        };
+        let (mut r, mut g, mut b) = ([0i32; BINS], [0i32; BINS], [0i32; BINS]);
+        for bi in 0..BINS {
+            let bt = (bi == top) as u32;
+            let alone = rt + gt + bt == 1;
+            r[bi] = value(0, ri, alone & (rt == 1));
+            g[bi] = value(1, gi, alone & (gt == 1));
+            b[bi] = value(2, bi, alone & (bt == 1));
+        }
+        let (mut h, mut s, mut v) = ([0f32; BINS], [0f32; BINS], [0f32; BINS]);
+        for bi in 0..BINS {
+            let (r, g, b) = (r[bi], g[bi], b[bi]);
+            let max = r.max(g).max(b);
+            let d = max - r.min(g).min(b);
+            // S = floor((255 d + floor(V / 2)) / V) (0 for black)
+            s[bi] = (255 * d + (max >> 1)) as f32 / max.max(1) as f32;
+            v[bi] = max as f32;
+            // H as `hue_fraction`: floor((2 p + d) / 2 d) mod 180 (0 for
+            // a grey); the quotient is below 180.5, and 180 - 180.5 is 0
+            let pr = 30 * (g - b);
+            let pr = pr + 180 * d * (pr < 0) as i32;
+            let pg = 60 * d + 30 * (b - r);
+            let pb = 120 * d + 30 * (r - g);
+            let p = if max == r {
+                pr
+            } else if max == g {
+                pg
+            } else {
+                pb
+            };
+            let q = (2 * p + d) as f32 / (2 * d).max(1) as f32;
+            h[bi] = if q >= 180.0 { q - 180.0 } else { q };
+        }
+        for bi in 0..BINS {
+            let (h, s, v) = (h[bi], s[bi], v[bi]);
+            let mut mask = 0u8;
+            for (t, c) in self.colours.iter().zip(ColourName::ALL) {
+                mask |= colour_bit(c) * t.contains(h, s, v) as u8;
+            }
+            table[bi] = mask;
+            // a level is inside its colour's range: only bins of the
+            // colour can have one
+            let mut lv = 0u8;
+            for (j, (bit, tests)) in self.markers.iter().enumerate() {
+                let of = (mask & bit != 0) as u8;
+                for (k, t) in tests.iter().enumerate() {
+                    lv |= (of & t.contains(h, s, v) as u8) << (4 * j + k);
+                }
+            }
+            levels[bi] = lv;
+        }
+    }
 }
 
 /// RGB -> class mask (a bit per [`ColourName`], see [`colour_bit`]); the
@@ -262,6 +458,17 @@ impl ColourLut {
     /// white line must stay grey, not turn cyan). Gains of exactly 1 give
     /// the table of [`ColourLut::from_ranges`].
     pub fn compensated(ranges: [HsvRange; 5], gains: [f64; 3]) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let wide = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let wide = false;
+        Self::build(ranges, gains, wide)
+    }
+
+    /// [`ColourLut::compensated`], its rows of bins classified as 256-bit
+    /// vector code (AVX2) if `wide` (only where the CPU has it; the same
+    /// tables either way).
+    fn build(ranges: [HsvRange; 5], gains: [f64; 3], wide: bool) -> Self {
         let zeroed = || -> Box<[u8; LUT_SIZE]> {
             vec![0u8; LUT_SIZE]
                 .into_boxed_slice()
@@ -269,58 +476,35 @@ impl ColourLut {
                 .expect("LUT_SIZE entries")
         };
         let (mut table, mut level_table) = (zeroed(), zeroed());
-        let marker_levels = [ColourName::Pink, ColourName::Green].map(|c| {
-            let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
-            (colour_bit(c), reseg_levels(ranges[i]))
-        });
-        let half = (1u32 << SHIFT) / 2;
+        let corr = Correction::new(gains);
+        let tests = BinTests::new(&ranges);
         let levels = 1usize << LUT_BITS;
-        let top = levels - 1;
-        let gains = gains.map(|g| if g.is_finite() && g > 0.0 { g } else { 1.0 });
-        // per channel, the corrected value of every bin centre
-        let corrected: [Vec<u8>; 3] = gains.map(|g| {
-            (0..levels)
-                .map(|i| {
-                    let c = ((i as u32) << SHIFT) + half;
-                    let c = c.min(255) as f64;
-                    (c / g).round().clamp(0.0, 255.0) as u8
-                })
-                .collect()
-        });
-        let keep_clipped = gains.map(|g| g > 1.0);
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = wide && std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wide;
         for ri in 0..levels {
             for gi in 0..levels {
-                for bi in 0..levels {
-                    let idx = [ri, gi, bi];
-                    let clipped = idx.iter().filter(|&&i| i == top).count();
-                    let [r, g, b] = [0, 1, 2].map(|k| {
-                        if clipped == 1 && idx[k] == top && keep_clipped[k] {
-                            255
-                        } else {
-                            corrected[k][idx[k]]
-                        }
-                    });
-                    let [h, s, v] = rgb_to_hsv(r, g, b);
-                    let mut mask = 0u8;
-                    for (c, range) in ColourName::ALL.iter().zip(&ranges) {
-                        if range.contains(h, s, v) {
-                            mask |= colour_bit(*c);
-                        }
-                    }
-                    let at = bin_index(ri, gi, bi);
-                    table[at] = mask;
-                    // a level is inside its colour's range: only bins of
-                    // the colour can have one
-                    let mut lv = 0u8;
-                    for (j, (bit, levels)) in marker_levels.iter().enumerate() {
-                        if mask & bit != 0 {
-                            for (k, l) in levels.iter().enumerate() {
-                                lv |= (l.contains(h, s, v) as u8) << (4 * j + k);
-                            }
-                        }
-                    }
-                    level_table[at] = lv;
+                let at = bin_index(ri, gi, 0);
+                let (t, l) = (
+                    &mut table[at..at + levels],
+                    &mut level_table[at..at + levels],
+                );
+                let (t, l) = (
+                    t.try_into().expect("a row of bins"),
+                    l.try_into().expect("a row of bins"),
+                );
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: `avx2` is set only where the CPU has AVX2,
+                    // checked at run time just above
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        tests.classify_row_avx2(&corr, ri, gi, t, l)
+                    };
+                    continue;
                 }
+                tests.classify_row(&corr, ri, gi, t, l);
             }
         }
         let coarse = coarse_table(&table);
@@ -378,6 +562,154 @@ impl ColourLut {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The table build as it was before it became vector code, bin by bin
+    /// through [`rgb_to_hsv`] and [`HsvRange::contains`]: the oracle of
+    /// `vector_table_build_is_the_bin_by_bin_one`. Classes, levels and the
+    /// coarse table.
+    fn build_bin_by_bin(ranges: [HsvRange; 5], gains: [f64; 3]) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+        let (mut table, mut level_table) = (vec![0u8; LUT_SIZE], vec![0u8; LUT_SIZE]);
+        let marker_levels = [ColourName::Pink, ColourName::Green].map(|c| {
+            let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
+            (colour_bit(c), reseg_levels(ranges[i]))
+        });
+        let half = (1u32 << SHIFT) / 2;
+        let levels = 1usize << LUT_BITS;
+        let top = levels - 1;
+        let gains = gains.map(|g| if g.is_finite() && g > 0.0 { g } else { 1.0 });
+        let corrected: [Vec<u8>; 3] = gains.map(|g| {
+            (0..levels)
+                .map(|i| {
+                    let c = (((i as u32) << SHIFT) + half).min(255) as f64;
+                    (c / g).round().clamp(0.0, 255.0) as u8
+                })
+                .collect()
+        });
+        let keep_clipped = gains.map(|g| g > 1.0);
+        for ri in 0..levels {
+            for gi in 0..levels {
+                for bi in 0..levels {
+                    let idx = [ri, gi, bi];
+                    let clipped = idx.iter().filter(|&&i| i == top).count();
+                    let [r, g, b] = [0, 1, 2].map(|k| {
+                        if clipped == 1 && idx[k] == top && keep_clipped[k] {
+                            255
+                        } else {
+                            corrected[k][idx[k]]
+                        }
+                    });
+                    let [h, s, v] = rgb_to_hsv(r, g, b);
+                    let mut mask = 0u8;
+                    for (c, range) in ColourName::ALL.iter().zip(&ranges) {
+                        if range.contains(h, s, v) {
+                            mask |= colour_bit(*c);
+                        }
+                    }
+                    let at = bin_index(ri, gi, bi);
+                    table[at] = mask;
+                    let mut lv = 0u8;
+                    for (j, (bit, levels)) in marker_levels.iter().enumerate() {
+                        if mask & bit != 0 {
+                            for (k, l) in levels.iter().enumerate() {
+                                lv |= (l.contains(h, s, v) as u8) << (4 * j + k);
+                            }
+                        }
+                    }
+                    level_table[at] = lv;
+                }
+            }
+        }
+        let mut counts = vec![[0u8; 5]; 1 << 15];
+        for (at, &m) in table.iter().enumerate() {
+            let bin = |k: u32| (at >> (k * LUT_BITS)) & (levels - 1);
+            let c = &mut counts[((bin(2) >> 1) << 10) | ((bin(1) >> 1) << 5) | (bin(0) >> 1)];
+            for (k, n) in c.iter_mut().enumerate() {
+                *n += (m >> k) & 1;
+            }
+        }
+        let mut coarse = vec![0u8; COARSE_LEN];
+        for (o, c) in coarse.iter_mut().zip(&counts) {
+            for (k, &n) in c.iter().enumerate() {
+                *o |= ((n >= COARSE_VOTES) as u8) << k;
+            }
+        }
+        (table, level_table, coarse)
+    }
+
+    #[test]
+    fn vector_table_build_is_the_bin_by_bin_one() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: u16| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n as u64) as u16
+        };
+        // random ranges: hues that wrap (min above max, or max past 180),
+        // bounds at 0 and 255, empty ones
+        let mut random = || -> [HsvRange; 5] {
+            std::array::from_fn(|_| {
+                let (h0, h1) = (next(181), next(240));
+                let (s0, s1, v0, v1) = (next(256), next(256), next(256), next(256));
+                HsvRange {
+                    min: [h0, s0.min(s1), v0.min(v1)],
+                    max: [h1, s0.max(s1), v0.max(v1)],
+                }
+            })
+        };
+        let defaults = ColourName::ALL.map(Calibration::default_colour);
+        let whole = [HsvRange {
+            min: [0, 0, 0],
+            max: [180, 255, 255],
+        }; 5];
+        // hue bands from 0 (a hue of exactly 180 is 0), to 179, and one
+        // through 180
+        let band = |lo: u16, hi: u16| HsvRange {
+            min: [lo, 40, 30],
+            max: [hi, 255, 250],
+        };
+        let bands = [
+            band(0, 12),
+            band(13, 40),
+            band(90, 130),
+            band(140, 179),
+            band(160, 200),
+        ];
+        let sets = [defaults, whole, bands, random(), random(), random()];
+        let gains = [
+            [1.0, 1.0, 1.0],
+            [0.6, 0.65, 0.7],
+            [1.3, 1.2, 1.35],
+            [0.45, 1.1, 2.5],
+            [0.0, f64::NAN, 1.0],
+        ];
+        for (i, ranges) in sets.into_iter().enumerate() {
+            // every gain on the first three sets, one each on the others
+            let gs = if i < 3 { &gains[..] } else { &gains[i - 1..i] };
+            for &g in gs {
+                let (table, levels, coarse) = build_bin_by_bin(ranges, g);
+                for wide in [false, true] {
+                    let lut = ColourLut::build(ranges, g, wide);
+                    let first = |a: &[u8], b: &[u8]| a.iter().zip(b).position(|(p, q)| p != q);
+                    assert_eq!(
+                        first(&lut.table[..], &table),
+                        None,
+                        "classes {ranges:?} {g:?}"
+                    );
+                    assert_eq!(
+                        first(&lut.levels[..], &levels),
+                        None,
+                        "levels {ranges:?} {g:?}"
+                    );
+                    assert_eq!(
+                        first(&lut.coarse[..], &coarse),
+                        None,
+                        "coarse {ranges:?} {g:?}"
+                    );
+                }
+            }
+        }
+    }
 
     #[cfg(target_arch = "x86_64")]
     #[test]
