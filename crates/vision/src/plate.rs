@@ -641,14 +641,17 @@ impl DotWeight {
     /// [`DotWeight::of_row`]'s loop is vector code).
     #[inline(always)]
     fn of_f32(&self, r: f32, g: f32, b: f32) -> f32 {
-        let v = r.max(g).max(b);
-        let kv = 1.0 - ((self.v_min - v).max(0.0) + (v - self.v_max).max(0.0)) * self.inv_v_margin;
-        let d = v - r.min(g).min(b);
+        // max and min as plain selects: no operand is NaN where the
+        // result counts (f32::max's NaN handling costs five instructions
+        // a step). `s` is NaN for black (0 / 0), whose weight is 0 by `d`
+        // below, and a NaN's select gives the same 0 as f32::max.
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let min = |a: f32, b: f32| if a < b { a } else { b };
+        let v = max(max(r, g), b);
+        let kv = 1.0 - (max(self.v_min - v, 0.0) + max(v - self.v_max, 0.0)) * self.inv_v_margin;
+        let d = v - min(min(r, g), b);
         let s = 255.0 * d / v;
-        let ks = 1.0 - ((self.s_min - s).max(0.0) + (s - self.s_max).max(0.0)) * self.inv_s_margin;
-        // hue in OpenCV units (0..180), as `rgb_to_hsv`
-        // (g - b) / d, 2 + (b - r) / d or 4 + (r - g) / d, with one
-        // division
+        let ks = 1.0 - (max(self.s_min - s, 0.0) + max(s - self.s_max, 0.0)) * self.inv_s_margin;
         let (num, off) = if v == r {
             (g - b, 0.0)
         } else if v == g {
@@ -667,13 +670,13 @@ impl DotWeight {
         let circ = |a: f32, b: f32| {
             let x = (a - b).abs();
             let x = if x >= 180.0 { x - 180.0 } else { x };
-            x.min(180.0 - x)
+            min(x, 180.0 - x)
         };
         let inside = (h >= self.lo && h <= self.hi) || h + 180.0 <= self.hi;
         let out = if inside {
             0.0
         } else {
-            circ(h, self.lo).min(circ(h, self.hi))
+            min(circ(h, self.lo), circ(h, self.hi))
         };
         let kh = 1.0 - out * (1.0 / 6.0);
         // every factor is computed (no early exits, whose branches the
