@@ -92,17 +92,21 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
         *o = table_index(p[0] as u32, p[1] as u32, p[2] as u32);
     }
 }
-/// [`bins_index`] in 256-bit vectors, eight colours a step (the last step
-/// overlapping the one before; fewer than eight colours as `bins_index`):
-/// each colour's bytes shuffled to `b, g, r, 0`, then two multiply-adds
-/// give `b + 64 g` and `r` in 16 bits and `b + 64 g + 4096 r` in 32.
+/// The class masks of the colours `bins` holds as table bins (three bytes
+/// a colour, as [`bins_index`]) by `lut`, as many as `out` holds, in
+/// 256-bit vectors eight colours a step (the last step overlapping the one
+/// before; fewer than eight colours one by one): each colour's bytes
+/// shuffled to `b, g, r, 0`, then two multiply-adds give `b + 64 g` and
+/// `r` in 16 bits and `b + 64 g + 4096 r` in 32, the eight indices looked
+/// up straight from the vector (no buffer of indices between the two
+/// steps).
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(unsafe_code)]
-pub unsafe fn bins_index_avx2(bins: &[u8], out: &mut [u32]) {
+pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
     use std::arch::x86_64::{
         __m128i, __m256i, _mm_loadu_si128, _mm256_madd_epi16, _mm256_maddubs_epi16,
         _mm256_set_m128i, _mm256_setr_epi8, _mm256_setr_epi16, _mm256_shuffle_epi8,
@@ -111,7 +115,9 @@ pub unsafe fn bins_index_avx2(bins: &[u8], out: &mut [u32]) {
     const _: () = assert!(LUT_BITS == 6, "the weights below are for 6-bit bins");
     let n = out.len().min(bins.len() / 3);
     if n < 8 {
-        bins_index(bins, out);
+        for (o, p) in out.iter_mut().zip(bins.chunks_exact(3)) {
+            *o = lut.classify_index(table_index(p[0] as u32, p[1] as u32, p[2] as u32));
+        }
         return;
     }
     // the low half holds bytes 0..16 (colours 0..4 at 0, 3, 6, 9), the
@@ -127,19 +133,23 @@ pub unsafe fn bins_index_avx2(bins: &[u8], out: &mut [u32]) {
     let w16 = _mm256_setr_epi16(
         1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096,
     );
+    let mut idx = [0u32; 8];
     let mut x = 0;
     loop {
         let at = x.min(n - 8);
         let p: &[u8; 24] = bins[3 * at..3 * at + 24].try_into().expect("24 bytes");
-        let o: &mut [u32; 8] = (&mut out[at..at + 8]).try_into().expect("8 indices");
         // SAFETY: the loads read bytes 0..16 and 8..24 of the 24-byte `p`,
-        // the store writes the 32 bytes of `o`
+        // the store writes the 32 bytes of `idx`
         unsafe {
             let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
             let hi = _mm_loadu_si128(p.as_ptr().add(8) as *const __m128i);
             let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
             let i = _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16);
-            _mm256_storeu_si256(o.as_mut_ptr() as *mut __m256i, i);
+            _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i);
+        }
+        let o: &mut [u8; 8] = (&mut out[at..at + 8]).try_into().expect("8 classes");
+        for (o, &i) in o.iter_mut().zip(&idx) {
+            *o = lut.classify_index(i);
         }
         if at == n - 8 {
             break;
@@ -713,7 +723,7 @@ mod tests {
 
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn wide_indices_are_those_of_bins_index() {
+    fn wide_classes_are_those_of_bins_index() {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
@@ -724,19 +734,27 @@ mod tests {
             x ^= x << 17;
             x
         };
+        // a table of random entries, so that any wrong index shows
+        let mut lut = ColourLut::from_ranges(ColourName::ALL.map(Calibration::default_colour));
+        for t in lut.table.iter_mut() {
+            *t = next() as u8;
+        }
         for n in 0..80usize {
             // bins of every value, a stray byte past the last colour, and
-            // an index buffer as long as the colours or one shorter
+            // a class buffer as long as the colours or one shorter
             let bins: Vec<u8> = (0..3 * n + 2).map(|_| (next() % 64) as u8).collect();
             for m in [n, n.saturating_sub(1)] {
-                let (mut want, mut got) = (vec![7u32; m + 1], vec![7u32; m + 1]);
-                bins_index(&bins, &mut want[..m]);
+                let mut idx = vec![0u32; m];
+                bins_index(&bins, &mut idx);
+                let mut want: Vec<u8> = idx.iter().map(|&i| lut.classify_index(i)).collect();
+                want.push(7);
+                let mut got = vec![7u8; m + 1];
                 // SAFETY: AVX2 checked above
                 #[allow(unsafe_code)]
                 unsafe {
-                    bins_index_avx2(&bins, &mut got[..m])
+                    classify_bins_avx2(&bins, &lut, &mut got[..m])
                 };
-                assert_eq!(got, want, "{n} colours, {m} indices");
+                assert_eq!(got, want, "{n} colours, {m} classes");
             }
         }
     }

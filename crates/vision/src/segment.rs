@@ -784,18 +784,16 @@ impl Segmenter {
         self.idx.resize(2 * width, 0);
         let (i0, i1) = self.idx.split_at_mut(width);
         for (i, q, c) in [(i0, q0, c0), (i1, q1, c1)].into_iter().take(N) {
-            let i = &mut i[..n];
             #[cfg(target_arch = "x86_64")]
             if self.wide {
                 // SAFETY: `wide` is set only where the CPU has AVX2
                 #[allow(unsafe_code)]
                 unsafe {
-                    crate::colour::bins_index_avx2(q, i)
+                    crate::colour::classify_bins_avx2(q, lut, c)
                 };
-            } else {
-                bins_index(q, i);
+                continue;
             }
-            #[cfg(not(target_arch = "x86_64"))]
+            let i = &mut i[..n];
             bins_index(q, i);
             lookup(i, c, |i| lut.classify_index(i));
         }
