@@ -158,6 +158,77 @@ pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
     }
 }
 
+/// The coarse class masks (see [`ColourLut::classify_coarse`]) of the
+/// colours at the start of each 6-byte step of `rgb` (a coarse cell's
+/// sample), as many as `out` holds, in 256-bit vectors six cells a step
+/// (the last step overlapping the one before; fewer than six cells one by
+/// one): each half of the vector holds three cells' bytes, shuffled to
+/// `b, g, r, 0` and shifted to 5 bits, two multiply-adds give
+/// `b + 32 g + 1024 r`, and the six indices are looked up straight from
+/// the vector.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(unsafe_code)]
+pub unsafe fn classify_cells_avx2(rgb: &[u8], lut: &ColourLut, out: &mut [u8]) {
+    use std::arch::x86_64::{
+        __m128i, __m256i, _mm_loadu_si128, _mm256_and_si256, _mm256_madd_epi16,
+        _mm256_maddubs_epi16, _mm256_set_m128i, _mm256_set1_epi8, _mm256_setr_epi8,
+        _mm256_setr_epi16, _mm256_shuffle_epi8, _mm256_srli_epi16, _mm256_storeu_si256,
+    };
+    const STEP: usize = 6;
+    let n = out.len().min(rgb.len() / STEP);
+    if n < STEP {
+        for (o, p) in out.iter_mut().zip(rgb.chunks_exact(STEP)) {
+            *o = lut.classify_coarse(p[0], p[1], p[2]);
+        }
+        return;
+    }
+    // cells at bytes 0, 6 and 12 of each half (the high half loaded from
+    // byte 18 on: cells 3, 4, 5)
+    let order = _mm256_setr_epi8(
+        2, 1, 0, -1, 8, 7, 6, -1, 14, 13, 12, -1, -1, -1, -1, -1, //
+        2, 1, 0, -1, 8, 7, 6, -1, 14, 13, 12, -1, -1, -1, -1, -1,
+    );
+    let five = _mm256_set1_epi8(0x1f);
+    let w8 = _mm256_setr_epi8(
+        1, 32, 1, 0, 1, 32, 1, 0, 1, 32, 1, 0, 1, 32, 1, 0, //
+        1, 32, 1, 0, 1, 32, 1, 0, 1, 32, 1, 0, 1, 32, 1, 0,
+    );
+    let w16 = _mm256_setr_epi16(
+        1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024,
+    );
+    let mut idx = [0u32; 8];
+    let mut x = 0;
+    loop {
+        let at = x.min(n - STEP);
+        // bytes 0..34 of the six cells' 36
+        let p: &[u8; 34] = rgb[STEP * at..STEP * at + 34].try_into().expect("34 bytes");
+        // SAFETY: the loads read bytes 0..16 and 18..34 of the 34-byte
+        // `p`, the store writes the 32 bytes of `idx`
+        unsafe {
+            let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
+            let hi = _mm_loadu_si128(p.as_ptr().add(18) as *const __m128i);
+            let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
+            // each byte's top five bits (the 16-bit shift moves the high
+            // byte's low bits into the low byte's top, which the mask clears)
+            let v = _mm256_and_si256(_mm256_srli_epi16::<3>(v), five);
+            let i = _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16);
+            _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i);
+        }
+        let o: &mut [u8; STEP] = (&mut out[at..at + STEP]).try_into().expect("6 cells");
+        for (o, &i) in o.iter_mut().zip(idx[..3].iter().chain(&idx[4..7])) {
+            *o = lut.classify_coarse_index(i as u16);
+        }
+        if at == n - STEP {
+            break;
+        }
+        x += STEP;
+    }
+}
+
 /// Coarse table indices (see [`ColourLut::classify_coarse`]) of the
 /// colours at the start of each `stride`-byte step of `rgb`, as many as
 /// `out` holds.
@@ -717,6 +788,46 @@ mod tests {
                         "coarse {ranges:?} {g:?}"
                     );
                 }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_coarse_classes_are_those_of_each_cell() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        // a coarse table of random entries, so that any wrong index shows
+        let mut lut = ColourLut::from_ranges(ColourName::ALL.map(Calibration::default_colour));
+        for t in lut.coarse.iter_mut() {
+            *t = next() as u8;
+        }
+        for n in 0..60usize {
+            // bytes of every value, a few stray ones past the last cell,
+            // and a class buffer as long as the cells or one shorter
+            let rgb: Vec<u8> = (0..6 * n + (n % 6)).map(|_| next() as u8).collect();
+            for m in [n, n.saturating_sub(1)] {
+                let mut want: Vec<u8> = rgb
+                    .chunks_exact(6)
+                    .take(m)
+                    .map(|p| lut.classify_coarse(p[0], p[1], p[2]))
+                    .collect();
+                want.push(7);
+                let mut got = vec![7u8; m + 1];
+                // SAFETY: AVX2 checked above
+                #[allow(unsafe_code)]
+                unsafe {
+                    classify_cells_avx2(&rgb, &lut, &mut got[..m])
+                };
+                assert_eq!(got, want, "{n} cells, {m} classes");
             }
         }
     }

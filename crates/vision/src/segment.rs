@@ -304,8 +304,23 @@ impl Segmenter {
             let n = cxe - cxs;
             // table indices (vector code), then one lookup a cell
             let idx = &mut self.coarse_idx[..n];
-            coarse_index::<{ 3 * CELL_W }>(q, idx);
-            lookup(idx, cls, |i| lut.classify_coarse_index(i));
+            #[cfg(target_arch = "x86_64")]
+            if self.wide {
+                const _: () = assert!(CELL_W == 2, "classify_cells_avx2 reads 6-byte cells");
+                // SAFETY: `wide` is set only where the CPU has AVX2
+                #[allow(unsafe_code)]
+                unsafe {
+                    crate::colour::classify_cells_avx2(q, lut, cls)
+                };
+            } else {
+                coarse_index::<{ 3 * CELL_W }>(q, idx);
+                lookup(idx, cls, |i| lut.classify_coarse_index(i));
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                coarse_index::<{ 3 * CELL_W }>(q, idx);
+                lookup(idx, cls, |i| lut.classify_coarse_index(i));
+            }
             encode_row::<COLOURS>(
                 &self.row_cls[cxs..],
                 n,
