@@ -160,9 +160,9 @@ pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
 
 /// The coarse class masks (see [`ColourLut::classify_coarse`]) of the
 /// colours at the start of each 6-byte step of `rgb` (a coarse cell's
-/// sample), as many as `out` holds, in 256-bit vectors six cells a step
-/// (the last step overlapping the one before; fewer than six cells one by
-/// one): each half of the vector holds three cells' bytes, shuffled to
+/// sample), as many as `out` holds, in 256-bit vectors of six cells, two
+/// a step (the last step overlapping the one before; fewer than six cells
+/// one by one): each half of the vector holds three cells' bytes, shuffled to
 /// `b, g, r, 0` and shifted to 5 bits, two multiply-adds give
 /// `b + 32 g + 1024 r`, and the six indices are looked up straight from
 /// the vector.
@@ -200,32 +200,43 @@ pub unsafe fn classify_cells_avx2(rgb: &[u8], lut: &ColourLut, out: &mut [u8]) {
     let w16 = _mm256_setr_epi16(
         1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024,
     );
-    let mut idx = [0u32; 8];
-    let mut x = 0;
-    loop {
-        let at = x.min(n - STEP);
-        // bytes 0..34 of the six cells' 36
+    // six cells at `at`: bytes 0..34 of their 36
+    let six = |at: usize, out: &mut [u8]| {
         let p: &[u8; 34] = rgb[STEP * at..STEP * at + 34].try_into().expect("34 bytes");
-        // SAFETY: the loads read bytes 0..16 and 18..34 of the 34-byte
-        // `p`, the store writes the 32 bytes of `idx`
-        unsafe {
+        // SAFETY: the loads read bytes 0..16 and 18..34 of the 34-byte `p`
+        let i = unsafe {
             let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
             let hi = _mm_loadu_si128(p.as_ptr().add(18) as *const __m128i);
             let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
             // each byte's top five bits (the 16-bit shift moves the high
             // byte's low bits into the low byte's top, which the mask clears)
             let v = _mm256_and_si256(_mm256_srli_epi16::<3>(v), five);
-            let i = _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16);
-            _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i);
-        }
+            _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16)
+        };
+        let mut idx = [0u32; 8];
+        // SAFETY: the store writes the 32 bytes of `idx`
+        unsafe { _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i) };
         let o: &mut [u8; STEP] = (&mut out[at..at + STEP]).try_into().expect("6 cells");
         for (o, &i) in o.iter_mut().zip(idx[..3].iter().chain(&idx[4..7])) {
             *o = lut.classify_coarse_index(i as u16);
         }
-        if at == n - STEP {
+    };
+    if n < 2 * STEP {
+        // two steps, overlapping
+        six(0, out);
+        six(n - STEP, out);
+        return;
+    }
+    // twelve cells a step, the last step overlapping the one before
+    let mut x = 0;
+    loop {
+        let at = x.min(n - 2 * STEP);
+        six(at, out);
+        six(at + STEP, out);
+        if at == n - 2 * STEP {
             break;
         }
-        x += STEP;
+        x += 2 * STEP;
     }
 }
 
