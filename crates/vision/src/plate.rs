@@ -541,7 +541,7 @@ fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
     let mut px: Vec<(f32, f32, f32)> = Vec::with_capacity(256);
     let mut ks: Vec<f32> = Vec::with_capacity(win.2 + 9 - win.0);
     smoothed_rows(frame, win, |y, row| {
-        wt.of_row(row, &mut ks);
+        wt.of_row_fast(row, &mut ks);
         let yf = y as f64;
         for (i, &k) in ks.iter().enumerate() {
             let xf = (win.0 + i) as f64;
@@ -617,9 +617,32 @@ impl DotWeight {
         }
     }
 
+    /// [`DotWeight::of_row`] as 256-bit vector code where the CPU has
+    /// AVX2 (the same weights: the same operations, eight lanes at once).
+    fn of_row_fast(&self, row: &[u8], out: &mut Vec<f32>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above
+            #[allow(unsafe_code)]
+            unsafe {
+                self.of_row_avx2(row, out)
+            };
+            return;
+        }
+        self.of_row(row, out)
+    }
+
+    /// [`DotWeight::of_row`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn of_row_avx2(&self, row: &[u8], out: &mut Vec<f32>) {
+        self.of_row(row, out)
+    }
+
     /// The weights of a row of pixels (3 bytes each) to `out` (one per
     /// pixel): eight at a time, as vector code (every step is the same
     /// arithmetic for every pixel, so the weights do not depend on it).
+    #[inline(always)]
     fn of_row(&self, row: &[u8], out: &mut Vec<f32>) {
         let n = row.len() / 3;
         out.clear();
@@ -841,14 +864,23 @@ mod tests {
             while at < rgb.len() {
                 let n = 3 * (1 + (at / 3) % 40);
                 let row = &rgb[at..(at + n).min(rgb.len()) / 3 * 3];
+                // the baseline code, and the AVX2 code where the CPU has it
                 w.of_row(row, &mut ks);
+                let mut fast = Vec::new();
+                w.of_row_fast(row, &mut fast);
                 assert_eq!(ks.len(), row.len() / 3);
-                for (p, k) in row.chunks_exact(3).zip(&ks) {
+                assert_eq!(fast.len(), row.len() / 3);
+                for ((p, k), f) in row.chunks_exact(3).zip(&ks).zip(&fast) {
                     let want = weight_by_branches(&w, [p[0], p[1], p[2]]);
                     assert_eq!(
                         k.to_bits(),
                         want.to_bits(),
                         "{range:?} {p:?}: {k} vs {want}"
+                    );
+                    assert_eq!(
+                        f.to_bits(),
+                        want.to_bits(),
+                        "{range:?} {p:?}: {f} vs {want}"
                     );
                     nonzero += (want > 0.0) as usize;
                 }
