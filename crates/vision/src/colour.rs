@@ -200,9 +200,8 @@ pub unsafe fn classify_cells_avx2(rgb: &[u8], lut: &ColourLut, out: &mut [u8]) {
     let w16 = _mm256_setr_epi16(
         1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024, 1, 1024,
     );
-    // six cells at `at`: bytes 0..34 of their 36
-    let six = |at: usize, out: &mut [u8]| {
-        let p: &[u8; 34] = rgb[STEP * at..STEP * at + 34].try_into().expect("34 bytes");
+    // six cells from `p`, bytes 0..34 of their 36, to `o`
+    let six = |p: &[u8; 34], o: &mut [u8; STEP]| {
         // SAFETY: the loads read bytes 0..16 and 18..34 of the 34-byte `p`
         let i = unsafe {
             let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
@@ -216,23 +215,37 @@ pub unsafe fn classify_cells_avx2(rgb: &[u8], lut: &ColourLut, out: &mut [u8]) {
         let mut idx = [0u32; 8];
         // SAFETY: the store writes the 32 bytes of `idx`
         unsafe { _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i) };
-        let o: &mut [u8; STEP] = (&mut out[at..at + STEP]).try_into().expect("6 cells");
         for (o, &i) in o.iter_mut().zip(idx[..3].iter().chain(&idx[4..7])) {
             *o = lut.classify_coarse_index(i as u16);
         }
     };
+    let cells =
+        |at: usize| -> &[u8; 34] { rgb[STEP * at..STEP * at + 34].try_into().expect("34 bytes") };
     if n < 2 * STEP {
         // two steps, overlapping
-        six(0, out);
-        six(n - STEP, out);
+        six(cells(0), (&mut out[..STEP]).try_into().expect("6 cells"));
+        six(
+            cells(n - STEP),
+            (&mut out[n - STEP..n]).try_into().expect("6 cells"),
+        );
         return;
     }
-    // twelve cells a step, the last step overlapping the one before
+    // twelve cells a step (bytes 0..70 of their 72), the last step
+    // overlapping the one before
     let mut x = 0;
     loop {
         let at = x.min(n - 2 * STEP);
-        six(at, out);
-        six(at + STEP, out);
+        let p: &[u8; 70] = rgb[STEP * at..STEP * at + 70].try_into().expect("70 bytes");
+        let o: &mut [u8; 2 * STEP] = (&mut out[at..at + 2 * STEP]).try_into().expect("12 cells");
+        let (o0, o1) = o.split_at_mut(STEP);
+        six(
+            p[..34].try_into().expect("34 bytes"),
+            o0.try_into().expect("6 cells"),
+        );
+        six(
+            p[36..].try_into().expect("34 bytes"),
+            o1.try_into().expect("6 cells"),
+        );
         if at == n - 2 * STEP {
             break;
         }
