@@ -94,8 +94,9 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
 }
 /// The class masks of the colours `bins` holds as table bins (three bytes
 /// a colour, as [`bins_index`]) by `lut`, as many as `out` holds, in
-/// 256-bit vectors eight colours a step (the last step overlapping the one
-/// before; fewer than eight colours one by one): each colour's bytes
+/// 256-bit vectors of eight colours, two a step (the last step
+/// overlapping the one before; fewer than eight colours one by one): each
+/// colour's bytes
 /// shuffled to `b, g, r, 0`, then two multiply-adds give `b + 64 g` and
 /// `r` in 16 bits and `b + 64 g + 4096 r` in 32, the eight indices looked
 /// up straight from the vector (no buffer of indices between the two
@@ -133,28 +134,53 @@ pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
     let w16 = _mm256_setr_epi16(
         1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096,
     );
-    let mut idx = [0u32; 8];
-    let mut x = 0;
-    loop {
-        let at = x.min(n - 8);
-        let p: &[u8; 24] = bins[3 * at..3 * at + 24].try_into().expect("24 bytes");
-        // SAFETY: the loads read bytes 0..16 and 8..24 of the 24-byte `p`,
-        // the store writes the 32 bytes of `idx`
-        unsafe {
+    // eight colours from `p` to `o`
+    let eight = |p: &[u8; 24], o: &mut [u8; 8]| {
+        // SAFETY: the loads read bytes 0..16 and 8..24 of the 24-byte `p`
+        let i = unsafe {
             let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
             let hi = _mm_loadu_si128(p.as_ptr().add(8) as *const __m128i);
             let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
-            let i = _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16);
-            _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i);
-        }
-        let o: &mut [u8; 8] = (&mut out[at..at + 8]).try_into().expect("8 classes");
+            _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16)
+        };
+        let mut idx = [0u32; 8];
+        // SAFETY: the store writes the 32 bytes of `idx`
+        unsafe { _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i) };
         for (o, &i) in o.iter_mut().zip(&idx) {
             *o = lut.classify_index(i);
         }
-        if at == n - 8 {
+    };
+    if n < 16 {
+        // two steps, overlapping
+        eight(
+            bins[..24].try_into().expect("24 bytes"),
+            (&mut out[..8]).try_into().expect("8 classes"),
+        );
+        eight(
+            bins[3 * (n - 8)..3 * n].try_into().expect("24 bytes"),
+            (&mut out[n - 8..n]).try_into().expect("8 classes"),
+        );
+        return;
+    }
+    // sixteen colours a step, the last step overlapping the one before
+    let mut x = 0;
+    loop {
+        let at = x.min(n - 16);
+        let p: &[u8; 48] = bins[3 * at..3 * at + 48].try_into().expect("48 bytes");
+        let o: &mut [u8; 16] = (&mut out[at..at + 16]).try_into().expect("16 classes");
+        let (o0, o1) = o.split_at_mut(8);
+        eight(
+            p[..24].try_into().expect("24 bytes"),
+            o0.try_into().expect("8 classes"),
+        );
+        eight(
+            p[24..].try_into().expect("24 bytes"),
+            o1.try_into().expect("8 classes"),
+        );
+        if at == n - 16 {
             break;
         }
-        x += 8;
+        x += 16;
     }
 }
 
