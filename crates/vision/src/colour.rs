@@ -92,37 +92,50 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
         *o = table_index(p[0] as u32, p[1] as u32, p[2] as u32);
     }
 }
-/// The class masks of the colours `bins` holds as table bins (three bytes
-/// a colour, as [`bins_index`]) by `lut`, as many as `out` holds, in
-/// 256-bit vectors of eight colours, two a step (the last step
-/// overlapping the one before; fewer than eight colours one by one): each
-/// colour's bytes
-/// shuffled to `b, g, r, 0`, then two multiply-adds give `b + 64 g` and
-/// `r` in 16 bits and `b + 64 g + 4096 r` in 32, the eight indices looked
-/// up straight from the vector (no buffer of indices between the two
-/// steps).
+/// The class masks by `lut` of pixels `x0..x0 + out.len()` of a row from
+/// its vertical binomial sums `v` (three `u16` a pixel, as
+/// `Segmenter`'s fine pass makes them: `up + 2 mid + down` per channel):
+/// each pixel's table bin is `(left + 2 mid + right + 8) >> 6` per channel
+/// (the 3 x 3 binomial, rounded, then its 6-bit bin), classified by its
+/// table index: a byte shuffle to `b, g, r, 0` and two multiply-adds give
+/// `b + 64 g` and `r` in 16 bits and `b + 64 g + 4096 r` in 32, and the
+/// eight indices of a vector are looked up straight from it. Every pixel must have both neighbours in
+/// `v` (`x0 >= 1`, `3 (x0 + out.len() + 1) <= v.len()`); in 256-bit
+/// vectors of eight pixels, two a step (the last step overlapping the one
+/// before; fewer than eight pixels one by one).
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(unsafe_code)]
-pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
+pub unsafe fn classify_smoothed_avx2(v: &[u16], x0: usize, lut: &ColourLut, out: &mut [u8]) {
     use std::arch::x86_64::{
-        __m128i, __m256i, _mm_loadu_si128, _mm256_madd_epi16, _mm256_maddubs_epi16,
-        _mm256_set_m128i, _mm256_setr_epi8, _mm256_setr_epi16, _mm256_shuffle_epi8,
-        _mm256_storeu_si256,
+        __m128i, __m256i, _mm_loadu_si128, _mm_setzero_si128, _mm256_add_epi16, _mm256_loadu_si256,
+        _mm256_madd_epi16, _mm256_maddubs_epi16, _mm256_packus_epi16, _mm256_permute4x64_epi64,
+        _mm256_set_m128i, _mm256_set1_epi16, _mm256_setr_epi8, _mm256_setr_epi16,
+        _mm256_shuffle_epi8, _mm256_srli_epi16, _mm256_storeu_si256,
     };
-    const _: () = assert!(LUT_BITS == 6, "the weights below are for 6-bit bins");
-    let n = out.len().min(bins.len() / 3);
+    const _: () = assert!(
+        LUT_BITS == 6 && SHIFT == 2,
+        "the shifts below are for 6-bit bins"
+    );
+    let n = out.len();
+    if n == 0 || x0 == 0 || 3 * (x0 + n + 1) > v.len() {
+        return;
+    }
+    let bin = |l: u16, m: u16, r: u16| ((l + 2 * m + r + 8) >> 6) as u32;
     if n < 8 {
-        for (o, p) in out.iter_mut().zip(bins.chunks_exact(3)) {
-            *o = lut.classify_index(table_index(p[0] as u32, p[1] as u32, p[2] as u32));
+        for (k, o) in out.iter_mut().enumerate() {
+            let b = 3 * (x0 + k);
+            let c = |j: usize| bin(v[b + j - 3], v[b + j], v[b + j + 3]);
+            *o = lut.classify_index(table_index(c(0), c(1), c(2)));
         }
         return;
     }
-    // the low half holds bytes 0..16 (colours 0..4 at 0, 3, 6, 9), the
-    // high half bytes 8..24 (colours 4..8 at 4, 7, 10, 13)
+    // the bins of eight pixels: the low half holds bytes 0..16 (pixels
+    // 0..4 at 0, 3, 6, 9), the high half bytes 8..24 (pixels 4..8 at 4, 7,
+    // 10, 13)
     let order = _mm256_setr_epi8(
         2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, //
         6, 5, 4, -1, 9, 8, 7, -1, 12, 11, 10, -1, 15, 14, 13, -1,
@@ -134,14 +147,32 @@ pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
     let w16 = _mm256_setr_epi16(
         1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096, 1, 4096,
     );
-    // eight colours from `p` to `o`
-    let eight = |p: &[u8; 24], o: &mut [u8; 8]| {
-        // SAFETY: the loads read bytes 0..16 and 8..24 of the 24-byte `p`
+    let eight = _mm256_set1_epi16(8);
+    // eight pixels from `w`, their 24 channels' sums and 3 either side
+    let eight_px = |w: &[u16; 30], o: &mut [u8; 8]| {
+        // SAFETY: the loads read sums 0..16, 16..24 (left), 3..19, 19..27
+        // (middle) and 6..22, 22..30 (right) of the 30 in `w`
         let i = unsafe {
-            let lo = _mm_loadu_si128(p.as_ptr() as *const __m128i);
-            let hi = _mm_loadu_si128(p.as_ptr().add(8) as *const __m128i);
-            let v = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), order);
-            _mm256_madd_epi16(_mm256_maddubs_epi16(v, w8), w16)
+            let p = w.as_ptr();
+            let wide = |k: usize| _mm256_loadu_si256(p.add(k) as *const __m256i);
+            let narrow = |k: usize| {
+                _mm256_set_m128i(
+                    _mm_setzero_si128(),
+                    _mm_loadu_si128(p.add(k) as *const __m128i),
+                )
+            };
+            // sixteen channels, then eight
+            let smooth = |l: __m256i, m: __m256i, r: __m256i| {
+                let s = _mm256_add_epi16(_mm256_add_epi16(l, r), _mm256_add_epi16(m, m));
+                _mm256_srli_epi16::<6>(_mm256_add_epi16(s, eight))
+            };
+            let lo = smooth(wide(0), wide(3), wide(6));
+            let hi = smooth(narrow(16), narrow(19), narrow(22));
+            // bytes: qwords (channels 0..8, 16..24, 8..16, none), put in
+            // the order the shuffle wants: 0..16 low, 8..24 high
+            let bins = _mm256_permute4x64_epi64::<0b01_10_10_00>(_mm256_packus_epi16(lo, hi));
+            let s = _mm256_shuffle_epi8(bins, order);
+            _mm256_madd_epi16(_mm256_maddubs_epi16(s, w8), w16)
         };
         let mut idx = [0u32; 8];
         // SAFETY: the store writes the 32 bytes of `idx`
@@ -150,31 +181,35 @@ pub unsafe fn classify_bins_avx2(bins: &[u8], lut: &ColourLut, out: &mut [u8]) {
             *o = lut.classify_index(i);
         }
     };
+    let sums = |at: usize, k: usize| -> &[u16] {
+        let b = 3 * (x0 + at);
+        &v[b - 3..b + 3 * k + 3]
+    };
     if n < 16 {
         // two steps, overlapping
-        eight(
-            bins[..24].try_into().expect("24 bytes"),
+        eight_px(
+            sums(0, 8).try_into().expect("30 sums"),
             (&mut out[..8]).try_into().expect("8 classes"),
         );
-        eight(
-            bins[3 * (n - 8)..3 * n].try_into().expect("24 bytes"),
+        eight_px(
+            sums(n - 8, 8).try_into().expect("30 sums"),
             (&mut out[n - 8..n]).try_into().expect("8 classes"),
         );
         return;
     }
-    // sixteen colours a step, the last step overlapping the one before
+    // sixteen pixels a step, the last step overlapping the one before
     let mut x = 0;
     loop {
         let at = x.min(n - 16);
-        let p: &[u8; 48] = bins[3 * at..3 * at + 48].try_into().expect("48 bytes");
+        let w: &[u16; 54] = sums(at, 16).try_into().expect("54 sums");
         let o: &mut [u8; 16] = (&mut out[at..at + 16]).try_into().expect("16 classes");
         let (o0, o1) = o.split_at_mut(8);
-        eight(
-            p[..24].try_into().expect("24 bytes"),
+        eight_px(
+            w[..30].try_into().expect("30 sums"),
             o0.try_into().expect("8 classes"),
         );
-        eight(
-            p[24..].try_into().expect("24 bytes"),
+        eight_px(
+            w[24..].try_into().expect("30 sums"),
             o1.try_into().expect("8 classes"),
         );
         if at == n - 16 {
@@ -884,7 +919,7 @@ mod tests {
 
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn wide_classes_are_those_of_bins_index() {
+    fn wide_smoothed_classes_are_those_of_the_formula() {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
@@ -901,21 +936,27 @@ mod tests {
             *t = next() as u8;
         }
         for n in 0..80usize {
-            // bins of every value, a stray byte past the last colour, and
-            // a class buffer as long as the colours or one shorter
-            let bins: Vec<u8> = (0..3 * n + 2).map(|_| (next() % 64) as u8).collect();
+            // vertical sums of every value (up to 4 x 255), pixels from
+            // x0 = 1 to 3 with both neighbours, and one or two pixels more
+            // in the row; a class buffer as long as the pixels or shorter
+            let x0 = 1 + (n % 3);
+            let width = x0 + n + 1 + (n % 2);
+            let v: Vec<u16> = (0..3 * width).map(|_| (next() % 1021) as u16).collect();
             for m in [n, n.saturating_sub(1)] {
-                let mut idx = vec![0u32; m];
-                bins_index(&bins, &mut idx);
-                let mut want: Vec<u8> = idx.iter().map(|&i| lut.classify_index(i)).collect();
+                let bin = |i: usize| ((v[i - 3] + 2 * v[i] + v[i + 3] + 8) >> 6) as u32;
+                let mut want: Vec<u8> = (x0..x0 + m)
+                    .map(|p| {
+                        lut.classify_index(table_index(bin(3 * p), bin(3 * p + 1), bin(3 * p + 2)))
+                    })
+                    .collect();
                 want.push(7);
                 let mut got = vec![7u8; m + 1];
                 // SAFETY: AVX2 checked above
                 #[allow(unsafe_code)]
                 unsafe {
-                    classify_bins_avx2(&bins, &lut, &mut got[..m])
+                    classify_smoothed_avx2(&v, x0, &lut, &mut got[..m])
                 };
-                assert_eq!(got, want, "{n} colours, {m} classes");
+                assert_eq!(got, want, "{n} pixels from {x0}, {m} classes");
             }
         }
     }

@@ -764,10 +764,44 @@ impl Segmenter {
             }
         }
         let (v0, v1) = self.vert.split_at(stride);
-        let (o0, o1) = self.row_rgb.split_at_mut(stride);
         // the smoothed value's table bin: >> 4 rounds the sum of weights
         // 16, >> 2 more its bin
         let smooth = |l: u16, m: u16, r: u16| ((l + 2 * m + r + 8) >> (4 + SHIFT)) as u8;
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // the horizontal pass, the bins' indices and the lookups in
+            // one AVX2 loop over the pixels with both neighbours; the
+            // frame's edge pixels (the missing neighbour is the pixel
+            // itself) one by one
+            let (c0, c1) = self.row_cls.split_at_mut(width + RUN_SLACK);
+            for (v, c) in [(v0, c0), (v1, c1)].into_iter().take(N) {
+                let c = &mut c[xs..xe];
+                let (ia, ib) = (xs.max(1).min(xe), xe.min(width - 1).max(xs));
+                for x in (xs..ia).chain(ib.max(ia)..xe) {
+                    let bin = |k: usize| {
+                        let m = v[3 * x + k];
+                        let l = if x >= 1 { v[3 * x + k - 3] } else { m };
+                        let r = if x + 1 < width { v[3 * x + k + 3] } else { m };
+                        smooth(l, m, r) << SHIFT
+                    };
+                    c[x - xs] = lut.classify(bin(0), bin(1), bin(2));
+                }
+                if ia < ib {
+                    // SAFETY: `wide` is set only where the CPU has AVX2
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        crate::colour::classify_smoothed_avx2(
+                            &v[..stride],
+                            ia,
+                            lut,
+                            &mut c[ia - xs..ib - xs],
+                        )
+                    };
+                }
+            }
+            return;
+        }
+        let (o0, o1) = self.row_rgb.split_at_mut(stride);
         if oa < ob {
             let (l0, m0, r0) = (&v0[oa - 3..ob - 3], &v0[oa..ob], &v0[oa + 3..ob + 3]);
             let (l1, m1, r1) = (&v1[oa - 3..ob - 3], &v1[oa..ob], &v1[oa + 3..ob + 3]);
@@ -799,15 +833,6 @@ impl Segmenter {
         self.idx.resize(2 * width, 0);
         let (i0, i1) = self.idx.split_at_mut(width);
         for (i, q, c) in [(i0, q0, c0), (i1, q1, c1)].into_iter().take(N) {
-            #[cfg(target_arch = "x86_64")]
-            if self.wide {
-                // SAFETY: `wide` is set only where the CPU has AVX2
-                #[allow(unsafe_code)]
-                unsafe {
-                    crate::colour::classify_bins_avx2(q, lut, c)
-                };
-                continue;
-            }
             let i = &mut i[..n];
             bins_index(q, i);
             lookup(i, c, |i| lut.classify_index(i));
