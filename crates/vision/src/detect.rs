@@ -536,8 +536,10 @@ fn windows(
             near_marker[y * gw + gx(m.cx - search)..=y * gw + gx(m.cx + search)].fill(true);
         }
     }
+    // (`as usize` takes a negative or NaN centroid to 0, as `max(0.0)`
+    // did; a coarse centroid is at least 0.5 anyway)
     let may_have_markers = |b: &Blob| {
-        let (x, y) = (b.cx.max(0.0) as usize / G, b.cy.max(0.0) as usize / G);
+        let (x, y) = (b.cx as usize / G, b.cy as usize / G);
         near_marker[y.min(gh - 1) * gw + x.min(gw - 1)]
     };
     // whole dots around every centroid the plate rules look at (half +
@@ -564,12 +566,21 @@ fn windows(
     // the team-colour blobs given a plate window, with whether they are
     // amid their markers (see below)
     let mut plates: Vec<(&Blob, bool)> = Vec::new();
+    // the same tests in integers: `area < t` is `area < ceil(t)` and
+    // `side > t` is `side > floor(t)` for whole `area` and `side` (a NaN
+    // bound passes every blob as the float tests did: none skipped, none
+    // big)
+    let team_area = min.team.max(0.0).ceil() as u32;
+    let big_side = match (max_side + 4.0).floor() {
+        t if t.is_nan() => u32::MAX,
+        t => t.clamp(0.0, u32::MAX as f64) as u32,
+    };
     for c in [ColourName::Yellow, ColourName::Blue] {
         for b in &coarse[c as usize] {
-            if (b.area as f64) < min.team {
+            if b.area < team_area {
                 continue;
             }
-            let big = b.width() as f64 > max_side + 4.0 || b.height() as f64 > max_side + 4.0;
+            let big = b.width() > big_side || b.height() > big_side;
             if !big && !may_have_markers(b) {
                 continue;
             }
