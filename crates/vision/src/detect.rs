@@ -422,10 +422,21 @@ impl Detector {
             // that can be the ball
             let first = self.rects.len();
             ball_windows(&red, fg, p, s, &mut self.rects);
-            self.red = red;
-            self.seg
+            let added = self
+                .seg
                 .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
-            self.seg.region_blobs(w, h, rows, min_area, check_side);
+            let red_bit = crate::colour::colour_bit(ColourName::Red);
+            if added & red_bit == 0 {
+                // no new red runs: the red blobs are those found above
+                // (their clipped marks set again for the grown region)
+                self.seg
+                    .region_blobs_except(w, h, rows, min_area, check_side, red_bit);
+                self.seg
+                    .reuse_blobs(ColourName::Red, &mut red, w, h, rows, check_side);
+            } else {
+                self.seg.region_blobs(w, h, rows, min_area, check_side);
+            }
+            self.red = red;
         } else {
             self.seg.segment(
                 frame.data(),

@@ -394,7 +394,9 @@ impl Segmenter {
     }
 
     /// Add `rects` to the region of the last [`Segmenter::fine`] call (same
-    /// frame and arguments): the pixels not yet classified are.
+    /// frame and arguments): the pixels not yet classified are. Returns
+    /// the class bits ([`crate::colour::colour_bit`]) of the colours that
+    /// got new runs (the others' runs, and so their blobs, are as before).
     #[allow(clippy::too_many_arguments)]
     pub fn extend(
         &mut self,
@@ -405,10 +407,10 @@ impl Segmenter {
         rects: &[(usize, usize, usize, usize)],
         lut: &ColourLut,
         smoothing: Smoothing,
-    ) {
+    ) -> u8 {
         let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
         if rects.is_empty() || rgb.len() != width * height * 3 || self.roi.len() != cw * ch {
-            return;
+            return 0;
         }
         let spans_before = self.spans.len();
         // the new runs to a list of their own, then merged into the old
@@ -418,15 +420,18 @@ impl Segmenter {
         std::mem::swap(&mut self.runs, &mut self.new_runs);
         if self.spans.len() == spans_before {
             // nothing new
-            return;
+            return 0;
         }
+        let mut added = 0u8;
         for k in 0..COLOURS {
+            added |= (!self.new_runs.data[k].is_empty() as u8) << k;
             merge_runs(
                 &mut self.runs.data[k],
                 &self.new_runs.data[k],
                 &mut self.merged,
             );
         }
+        added
     }
 
     /// The blobs of the region (of [`Segmenter::fine`] and
@@ -443,7 +448,25 @@ impl Segmenter {
         min_area: u32,
         check_side: u32,
     ) {
+        self.region_blobs_except(width, height, rows, min_area, check_side, 0);
+    }
+
+    /// [`Segmenter::region_blobs`] but for the colours whose class bits are
+    /// in `skip`, whose [`Segmenter::blobs`] are left as they are (see
+    /// [`Segmenter::reuse_blobs`]).
+    pub fn region_blobs_except(
+        &mut self,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        min_area: u32,
+        check_side: u32,
+        skip: u8,
+    ) {
         for (i, c) in ColourName::ALL.into_iter().enumerate() {
+            if skip & colour_bit(c) != 0 {
+                continue;
+            }
             let mut out = std::mem::take(&mut self.blobs[i]);
             self.region_colour_blobs(c, width, height, rows, min_area, check_side, &mut out);
             self.blobs[i] = out;
@@ -473,6 +496,43 @@ impl Segmenter {
             out,
         );
         largest_first(out);
+        self.mark_clipped(width, height, rows, check_side, out);
+    }
+
+    /// `blobs` of colour `c`, found by [`Segmenter::region_colour_blobs`]
+    /// (same arguments) from the runs the region has now (no new runs of
+    /// `c` since), become that colour's [`Segmenter::blobs`], their clipped
+    /// marks set for the region as it is now; `blobs` gets the old list
+    /// (scratch). The same blobs as finding them again, without the
+    /// union-find.
+    pub fn reuse_blobs(
+        &mut self,
+        c: ColourName,
+        blobs: &mut Vec<Blob>,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        check_side: u32,
+    ) {
+        for b in blobs.iter_mut() {
+            b.clipped = false;
+        }
+        self.mark_clipped(width, height, rows, check_side, blobs);
+        let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
+        std::mem::swap(&mut self.blobs[i], blobs);
+    }
+
+    /// Mark the blobs of `out` at most `check_side` pixels a side whose
+    /// box, one pixel larger, reaches a crop pixel outside the region as
+    /// [`Blob::clipped`].
+    fn mark_clipped(
+        &self,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        check_side: u32,
+        out: &mut [Blob],
+    ) {
         let cw = width.div_ceil(2);
         if self.roi.len() != cw * height.div_ceil(2) {
             return;
@@ -1823,6 +1883,71 @@ mod tests {
             }
         }
         assert!(runs > 0);
+    }
+
+    #[test]
+    fn reused_blobs_are_those_found_again() {
+        // a colour without new runs after `extend` keeps its blobs: reusing
+        // them (clipped marks set again) gives what finding them again does
+        let lut = ColourLut::new(&Calibration::default());
+        let mut next = xorshift(777);
+        let (w, h) = (53, 41);
+        let rows: Vec<(u16, u16)> = (0..h).map(|y| ((y % 4) as u16, w as u16)).collect();
+        let (mut reused, mut remarked) = (0, 0);
+        for round in 0..200 {
+            let (rgb, rects, more) = if round % 2 == 0 {
+                // blocks of every colour, windows anywhere
+                let bw = 2 + (next() % 6) as usize;
+                let pick: Vec<usize> = (0..w * h).map(|_| (next() % 5) as usize).collect();
+                let rgb = image(w, h, |x, y| PALETTE[pick[(y / bw) * w + x / bw]]);
+                let (n, m) = (1 + (next() % 4) as usize, 1 + (next() % 2) as usize);
+                let rects = random_rects(&mut next, n, (w, h), (25, 20));
+                let more = random_rects(&mut next, m, (w, h), (8, 6));
+                (rgb, rects, more)
+            } else {
+                // one block on grey, its box classified, then a margin
+                // around it: no new runs of its colour, its ring now in
+                let (bx, by) = (3 + (next() % 40) as usize, 3 + (next() % 28) as usize);
+                let (bw, bh) = (3 + (next() % 6) as usize, 3 + (next() % 6) as usize);
+                let colour = PALETTE[[0, 2, 3, 4][(next() % 4) as usize]];
+                let rgb = image(w, h, |x, y| {
+                    if (bx..bx + bw).contains(&x) && (by..by + bh).contains(&y) {
+                        colour
+                    } else {
+                        GREY
+                    }
+                });
+                let rects = vec![(bx, by, bx + bw - 1, by + bh - 1)];
+                let more = vec![(bx - 3, by - 3, bx + bw + 2, by + bh + 2)];
+                (rgb, rects, more)
+            };
+            let check_side = 4 + (next() % 20) as u32;
+            let mut sg = Segmenter::new();
+            sg.fine(&rgb, w, h, &rows, &rects, &lut, Smoothing::Binomial3x3);
+            let before: Vec<Vec<Blob>> = ColourName::ALL
+                .iter()
+                .map(|&c| {
+                    let mut out = Vec::new();
+                    sg.region_colour_blobs(c, w, h, &rows, 1, check_side, &mut out);
+                    out
+                })
+                .collect();
+            let added = sg.extend(&rgb, w, h, &rows, &more, &lut, Smoothing::Binomial3x3);
+            sg.region_blobs(w, h, &rows, 1, check_side);
+            let again = sg.blobs.clone();
+            for (i, c) in ColourName::ALL.into_iter().enumerate() {
+                if added & colour_bit(c) != 0 {
+                    continue;
+                }
+                let mut old = before[i].clone();
+                remarked += (old != again[i]) as usize;
+                sg.reuse_blobs(c, &mut old, w, h, &rows, check_side);
+                assert_eq!(sg.blobs[i], again[i], "{c:?}");
+                reused += 1;
+            }
+        }
+        // colours were reused, and some had their clipped marks changed
+        assert!(reused > 100 && remarked > 20, "{reused} {remarked}");
     }
 
     #[test]
