@@ -519,20 +519,10 @@ impl BinTests {
             // S = floor((255 d + floor(V / 2)) / V) (0 for black)
             s[bi] = (255 * d + (max >> 1)) as f32 / max.max(1) as f32;
             v[bi] = max as f32;
-            // H as `hue_fraction`: floor((2 p + d) / 2 d) mod 180 (0 for
-            // a grey); the quotient is below 180.5, and 180 - 180.5 is 0
-            let pr = 30 * (g - b);
-            let pr = pr + 180 * d * (pr < 0) as i32;
-            let pg = 60 * d + 30 * (b - r);
-            let pb = 120 * d + 30 * (r - g);
-            let p = if max == r {
-                pr
-            } else if max == g {
-                pg
-            } else {
-                pb
-            };
-            let q = (2 * p + d) as f32 / (2 * d).max(1) as f32;
+            // H = floor(n / den) mod 180 (0 for a grey, den = 0); the
+            // quotient is below 180.5, and 180 - 180.5 is 0
+            let (n, den) = hue_fraction(r as u8, g as u8, b as u8);
+            let q = n as f32 / den.max(1) as f32;
             h[bi] = if q >= 180.0 { q - 180.0 } else { q };
         }
         for bi in 0..BINS {
@@ -802,15 +792,35 @@ mod tests {
         (table, level_table, coarse)
     }
 
-    #[test]
-    fn vector_table_build_is_the_bin_by_bin_one() {
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let mut next = |n: u16| {
+    /// A xorshift sequence from `seed` (not 0).
+    fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
+        move || {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
-            (x % n as u64) as u16
+            x
+        }
+    }
+
+    /// The default thresholds' table with its fine (or coarse) entries
+    /// replaced by random bytes, so that any wrong index shows.
+    fn random_entries(next: &mut impl FnMut() -> u64, coarse: bool) -> ColourLut {
+        let mut lut = ColourLut::from_ranges(ColourName::ALL.map(Calibration::default_colour));
+        let entries: &mut [u8] = if coarse {
+            &mut lut.coarse[..]
+        } else {
+            &mut lut.table[..]
         };
+        for t in entries.iter_mut() {
+            *t = next() as u8;
+        }
+        lut
+    }
+
+    #[test]
+    fn vector_table_build_is_the_bin_by_bin_one() {
+        let mut bits = xorshift(0x2545_f491_4f6c_dd1d);
+        let mut next = |n: u16| (bits() % n as u64) as u16;
         // random ranges: hues that wrap (min above max, or max past 180),
         // bounds at 0 and 255, empty ones
         let mut random = || -> [HsvRange; 5] {
@@ -883,18 +893,8 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
-        // a coarse table of random entries, so that any wrong index shows
-        let mut lut = ColourLut::from_ranges(ColourName::ALL.map(Calibration::default_colour));
-        for t in lut.coarse.iter_mut() {
-            *t = next() as u8;
-        }
+        let mut next = xorshift(0x2545_f491_4f6c_dd1d);
+        let lut = random_entries(&mut next, true);
         for n in 0..60usize {
             // bytes of every value, a few stray ones past the last cell,
             // and a class buffer as long as the cells or one shorter
@@ -923,18 +923,8 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
-        // a table of random entries, so that any wrong index shows
-        let mut lut = ColourLut::from_ranges(ColourName::ALL.map(Calibration::default_colour));
-        for t in lut.table.iter_mut() {
-            *t = next() as u8;
-        }
+        let mut next = xorshift(0x9e37_79b9_7f4a_7c15);
+        let lut = random_entries(&mut next, false);
         for n in 0..80usize {
             // vertical sums of every value (up to 4 x 255), pixels from
             // x0 = 1 to 3 with both neighbours, and one or two pixels more
