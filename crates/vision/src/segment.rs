@@ -302,7 +302,8 @@ impl Segmenter {
             }
             let (cls, q) = (&mut self.row_cls[cxs..cxe], &self.row_pair[a..b]);
             let n = cxe - cxs;
-            // table indices (vector code), then one lookup a cell
+            // table indices and lookups: one AVX2 loop where the CPU has
+            // it, else the indices as vector code, then one lookup a cell
             let idx = &mut self.coarse_idx[..n];
             #[cfg(target_arch = "x86_64")]
             if self.wide {
