@@ -99,10 +99,10 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
 /// (the 3 x 3 binomial, rounded, then its 6-bit bin), classified by its
 /// table index: a byte shuffle to `b, g, r, 0` and two multiply-adds give
 /// `b + 64 g` and `r` in 16 bits and `b + 64 g + 4096 r` in 32, and the
-/// eight indices of a vector are looked up straight from it. Every pixel must have both neighbours in
-/// `v` (`x0 >= 1`, `3 (x0 + out.len() + 1) <= v.len()`); in 256-bit
-/// vectors of eight pixels, two a step (the last step overlapping the one
-/// before; fewer than eight pixels one by one).
+/// eight indices of a vector are looked up straight from it. Every pixel
+/// must have both neighbours in `v` (`x0 >= 1`, `3 (x0 + out.len() + 1)
+/// <= v.len()`); in 256-bit vectors of eight pixels, two a step (the last
+/// step overlapping the one before; fewer than eight pixels one by one).
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -223,8 +223,8 @@ pub unsafe fn classify_smoothed_avx2(v: &[u16], x0: usize, lut: &ColourLut, out:
 /// colours at the start of each 6-byte step of `rgb` (a coarse cell's
 /// sample), as many as `out` holds, in 256-bit vectors of six cells, two
 /// a step (the last step overlapping the one before; fewer than six cells
-/// one by one): each half of the vector holds three cells' bytes, shuffled to
-/// `b, g, r, 0` and shifted to 5 bits, two multiply-adds give
+/// one by one): each half of the vector holds three cells' bytes,
+/// shuffled to `b, g, r, 0` and shifted to 5 bits, two multiply-adds give
 /// `b + 32 g + 1024 r`, and the six indices are looked up straight from
 /// the vector.
 ///
@@ -452,10 +452,11 @@ impl BinTests {
         BinTests {
             colours: ranges.each_ref().map(RangeTest::new),
             markers: [ColourName::Pink, ColourName::Green].map(|c| {
-                let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
                 (
                     colour_bit(c),
-                    reseg_levels(ranges[i]).each_ref().map(RangeTest::new),
+                    reseg_levels(ranges[c as usize])
+                        .each_ref()
+                        .map(RangeTest::new),
                 )
             }),
         }
@@ -614,16 +615,12 @@ impl ColourLut {
     /// white line must stay grey, not turn cyan). Gains of exactly 1 give
     /// the table of [`ColourLut::from_ranges`].
     pub fn compensated(ranges: [HsvRange; 5], gains: [f64; 3]) -> Self {
-        #[cfg(target_arch = "x86_64")]
-        let wide = std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let wide = false;
-        Self::build(ranges, gains, wide)
+        Self::build(ranges, gains, true)
     }
 
     /// [`ColourLut::compensated`], its rows of bins classified as 256-bit
-    /// vector code (AVX2) if `wide` (only where the CPU has it; the same
-    /// tables either way).
+    /// vector code (AVX2) if `wide` and the CPU has it (the same tables
+    /// either way).
     fn build(ranges: [HsvRange; 5], gains: [f64; 3], wide: bool) -> Self {
         let zeroed = || -> Box<[u8; LUT_SIZE]> {
             vec![0u8; LUT_SIZE]
@@ -634,18 +631,14 @@ impl ColourLut {
         let (mut table, mut level_table) = (zeroed(), zeroed());
         let corr = Correction::new(gains);
         let tests = BinTests::new(&ranges);
-        let levels = 1usize << LUT_BITS;
         #[cfg(target_arch = "x86_64")]
         let avx2 = wide && std::arch::is_x86_feature_detected!("avx2");
         #[cfg(not(target_arch = "x86_64"))]
         let _ = wide;
-        for ri in 0..levels {
-            for gi in 0..levels {
+        for ri in 0..BINS {
+            for gi in 0..BINS {
                 let at = bin_index(ri, gi, 0);
-                let (t, l) = (
-                    &mut table[at..at + levels],
-                    &mut level_table[at..at + levels],
-                );
+                let (t, l) = (&mut table[at..at + BINS], &mut level_table[at..at + BINS]);
                 let (t, l) = (
                     t.try_into().expect("a row of bins"),
                     l.try_into().expect("a row of bins"),

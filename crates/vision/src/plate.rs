@@ -675,6 +675,9 @@ impl DotWeight {
         let d = v - min(min(r, g), b);
         let s = 255.0 * d / v;
         let ks = 1.0 - (max(self.s_min - s, 0.0) + max(s - self.s_max, 0.0)) * self.inv_s_margin;
+        // hue in OpenCV units (0..180), as `rgb_to_hsv`
+        // (g - b) / d, 2 + (b - r) / d or 4 + (r - g) / d, with one
+        // division
         let (num, off) = if v == r {
             (g - b, 0.0)
         } else if v == g {

@@ -302,26 +302,7 @@ impl Segmenter {
             }
             let (cls, q) = (&mut self.row_cls[cxs..cxe], &self.row_pair[a..b]);
             let n = cxe - cxs;
-            // table indices and lookups: one AVX2 loop where the CPU has
-            // it, else the indices as vector code, then one lookup a cell
-            let idx = &mut self.coarse_idx[..n];
-            #[cfg(target_arch = "x86_64")]
-            if self.wide {
-                const _: () = assert!(CELL_W == 2, "classify_cells_avx2 reads 6-byte cells");
-                // SAFETY: `wide` is set only where the CPU has AVX2
-                #[allow(unsafe_code)]
-                unsafe {
-                    crate::colour::classify_cells_avx2(q, lut, cls)
-                };
-            } else {
-                coarse_index::<{ 3 * CELL_W }>(q, idx);
-                lookup(idx, cls, |i| lut.classify_coarse_index(i));
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            {
-                coarse_index::<{ 3 * CELL_W }>(q, idx);
-                lookup(idx, cls, |i| lut.classify_coarse_index(i));
-            }
+            classify_cell_row(q, &mut self.coarse_idx[..n], cls, lut, self.wide);
             encode_row::<COLOURS>(
                 &self.row_cls[cxs..],
                 n,
@@ -519,8 +500,7 @@ impl Segmenter {
             b.clipped = false;
         }
         self.mark_clipped(width, height, rows, check_side, blobs);
-        let i = ColourName::ALL.iter().position(|&a| a == c).unwrap_or(0);
-        std::mem::swap(&mut self.blobs[i], blobs);
+        std::mem::swap(&mut self.blobs[c as usize], blobs);
     }
 
     /// Mark the blobs of `out` at most `check_side` pixels a side whose
@@ -1347,6 +1327,28 @@ fn lookup<I: Copy>(idx: &[I], cls: &mut [u8], class: impl Fn(I) -> u8) {
         }
         x += 8;
     }
+}
+
+/// The coarse classes of a row of cells `q` (each cell's colour at the
+/// start of its `3 * CELL_W` bytes) to `cls`: table indices and lookups in
+/// one AVX2 loop if `wide` (a [`Segmenter`]'s flag, set only where the CPU
+/// has AVX2), else the indices as vector code to `idx`, then one lookup a
+/// cell.
+#[inline(always)]
+fn classify_cell_row(q: &[u8], idx: &mut [u16], cls: &mut [u8], lut: &ColourLut, wide: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if wide {
+        const _: () = assert!(CELL_W == 2, "classify_cells_avx2 reads 6-byte cells");
+        // SAFETY: `wide` is set only where the CPU has AVX2
+        #[allow(unsafe_code)]
+        unsafe {
+            crate::colour::classify_cells_avx2(q, lut, cls)
+        };
+        return;
+    }
+    let _ = wide;
+    coarse_index::<{ 3 * CELL_W }>(q, idx);
+    lookup(idx, cls, |i| lut.classify_coarse_index(i));
 }
 
 /// Coarse cells of coarse-to-fine segmentation, pixels: each is sampled as
