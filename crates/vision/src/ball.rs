@@ -107,15 +107,28 @@ pub(crate) fn ball_shaped(b: &Blob, p: &DetectorParams, s: f64) -> bool {
         && b.fill() >= 0.55
 }
 
+/// Where [`find`] got to.
+pub(crate) enum Search {
+    /// The ball, or that there is none.
+    Done(Option<BallDetection>),
+    /// The red blob of this centroid passes the rules that need no pixels
+    /// beyond its own; the others need the reach of the group-of-dots rule
+    /// (plus a dot) around it classified: after that, search again.
+    Needs([f64; 2]),
+}
+
 /// The ball of the frame, if one is seen: the largest red blob on the pitch
 /// that is ball-sized and shaped, not on a plate candidate's square or a
 /// robot's plate (pink markers overlap red thresholds), not one of a group
-/// of dots no plate explains, and not mostly pink.
+/// of dots no plate explains, and not mostly pink. `classified(c)`: are
+/// the pixels around the red blob of centroid `c` classified (see
+/// [`Search::Needs`])?
 pub(crate) fn find(
     scene: &Scene<'_>,
     cands: &[PlateCandidate],
     robots: &[RobotDetection],
-) -> Option<BallDetection> {
+    classified: impl Fn([f64; 2]) -> bool,
+) -> Search {
     let p = scene.params;
     let fg = scene.fg;
     let (s, dd) = (scene.s, scene.dd());
@@ -132,47 +145,51 @@ pub(crate) fn find(
         .flat_map(|&c| scene.col(c).iter())
         .filter(|o| scene.sized(o, p.marker_area) && !o.clipped)
         .collect();
-    scene
+    // one of a group of dots (a plate whose centre dot was not seen): two
+    // or more other dots a dot spacing or two away, of a size comparable
+    // with this blob, that no plate explains
+    let in_group = |b: &Blob| {
+        let bc = centroid(b);
+        let mut near: Vec<[f64; 2]> = Vec::new();
+        for o in &dots {
+            let oc = centroid(o);
+            let d = dist(oc, bc);
+            if d > 0.6 * dd
+                && d < 2.8 * dd
+                && o.area as f64 >= NEIGHBOUR_AREA_SHARE * b.area as f64
+                && !explained(oc)
+                // a dot seen in two colours (pink and red) is one dot
+                && near.iter().all(|&n| dist(n, oc) > 0.3 * dd)
+            {
+                near.push(oc);
+            }
+        }
+        near.len() >= 2
+    };
+    // a pink dot whose redder pixels pass the red thresholds is mostly
+    // pink, unlike the ball, which is red throughout
+    let mostly_pink = |b: &Blob| {
+        let bc = centroid(b);
+        scene
+            .col(ColourName::Pink)
+            .iter()
+            .any(|pb| dist(centroid(pb), bc) < 3.0 && (b.area as f64) < 0.7 * pb.area as f64)
+    };
+    let red = scene
         .col(ColourName::Red)
         .iter()
-        .filter(|b| ball_shaped(b, p, s))
-        .filter(|b| !on_plate(centroid(b)))
-        .filter(|b| {
-            // one of a group of dots (a plate whose centre dot was not
-            // seen): two or more other dots a dot spacing or two away, of
-            // a size comparable with this blob, that no plate explains
-            let bc = centroid(b);
-            let mut near: Vec<[f64; 2]> = Vec::new();
-            for o in &dots {
-                let oc = centroid(o);
-                let d = dist(oc, bc);
-                if d > 0.6 * dd
-                    && d < 2.8 * dd
-                    && o.area as f64 >= NEIGHBOUR_AREA_SHARE * b.area as f64
-                    && !explained(oc)
-                    // a dot seen in two colours (pink and red) is one dot
-                    && near.iter().all(|&n| dist(n, oc) > 0.3 * dd)
-                {
-                    near.push(oc);
-                }
-            }
-            near.len() < 2
-        })
-        .filter(|b| {
-            // a pink dot whose redder pixels pass the red thresholds is
-            // mostly pink, unlike the ball, which is red throughout
-            let bc = centroid(b);
-            !scene
-                .col(ColourName::Pink)
-                .iter()
-                .any(|pb| dist(centroid(pb), bc) < 3.0 && (b.area as f64) < 0.7 * pb.area as f64)
-        })
-        .find(|b| fg.on_pitch(centroid(b)))
-        .map(|b| {
-            let bc = centroid(b);
-            BallDetection {
+        .filter(|b| ball_shaped(b, p, s) && !on_plate(centroid(b)) && fg.on_pitch(centroid(b)));
+    for b in red {
+        let bc = centroid(b);
+        if !classified(bc) {
+            return Search::Needs(bc);
+        }
+        if !in_group(b) && !mostly_pink(b) {
+            return Search::Done(Some(BallDetection {
                 px: bc,
                 pitch_mm: fg.geometry.px_to_pitch(bc),
-            }
-        })
+            }));
+        }
+    }
+    Search::Done(None)
 }

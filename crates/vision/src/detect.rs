@@ -189,6 +189,11 @@ pub struct Detector {
     rects: Vec<(usize, usize, usize, usize)>,
     /// Red blobs of the fine pass's first region (scratch).
     red: Vec<Blob>,
+    /// Centroids of the red blobs whose ball windows were classified in
+    /// the last frame.
+    discs: Vec<[f64; 2]>,
+    /// The windows' grid of cells near a marker (scratch).
+    near_marker: Vec<bool>,
     geometries: HashMap<(usize, usize), FrameGeometry>,
     seg: Segmenter,
     candidates: Vec<PlateCandidate>,
@@ -283,6 +288,8 @@ impl Detector {
             lighting: crate::adapt::Lighting::new(cal),
             rects: Vec::new(),
             red: Vec::new(),
+            discs: Vec::new(),
+            near_marker: Vec::new(),
             cal: cal.clone(),
             params,
             geometries: HashMap::new(),
@@ -388,7 +395,15 @@ impl Detector {
             let coarse_min = min.team.min(min.marker).min(min.red).floor().max(1.0) as u32;
             self.seg
                 .coarse(frame.data(), w, h, &fg.rows, lut, coarse_min);
-            windows(&self.seg.coarse_blobs, (w, h), &min, p, s, &mut self.rects);
+            windows(
+                &self.seg.coarse_blobs,
+                (w, h),
+                &min,
+                p,
+                s,
+                &mut self.near_marker,
+                &mut self.rects,
+            );
             let (rows, data) = (&fg.rows, frame.data());
             self.seg
                 .fine(data, w, h, rows, &self.rects, lut, p.smoothing);
@@ -413,29 +428,28 @@ impl Detector {
                     b.y_max as usize + gy,
                 ));
             }
-            if self.rects.len() > first {
-                self.seg
-                    .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
+            let red_bit = crate::colour::colour_bit(ColourName::Red);
+            let added = match self.rects.len() > first {
+                true => self
+                    .seg
+                    .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing),
+                false => 0,
+            };
+            if added & red_bit != 0 {
                 red_blobs(&mut self.seg, &mut red);
             }
-            // then the reach of the ball's rules around the red blobs
-            // that can be the ball
-            let first = self.rects.len();
-            ball_windows(&red, fg, p, s, &mut self.rects);
-            let added = self
-                .seg
-                .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
-            let red_bit = crate::colour::colour_bit(ColourName::Red);
-            if added & red_bit == 0 {
-                // no new red runs: the red blobs are those found above
-                // (their clipped marks set again for the grown region)
-                self.seg
-                    .region_blobs_except(w, h, rows, min_area, check_side, red_bit);
+            if self.rects.len() > first && added & red_bit == 0 {
+                // no new red runs: the same blobs, their clipped marks set
+                // again for the grown region
                 self.seg
                     .reuse_blobs(ColourName::Red, &mut red, w, h, rows, check_side);
             } else {
-                self.seg.region_blobs(w, h, rows, min_area, check_side);
+                self.seg.set_blobs(ColourName::Red, &mut red);
             }
+            // the other colours' blobs (the ball's own windows come after
+            // the plates, below)
+            self.seg
+                .region_blobs_except(w, h, rows, min_area, check_side, red_bit);
             self.red = red;
         } else {
             self.seg.segment(
@@ -449,19 +463,54 @@ impl Detector {
             );
         }
         let (lut, cal) = self.lighting.tables(&self.lut, &self.cal);
-        let scene = Scene {
-            frame,
-            blobs: &self.seg.blobs,
-            params: p,
-            cal,
-            lut,
-            fg,
-            s,
-            s2,
+        // the scene of the blobs found so far
+        macro_rules! scene {
+            () => {
+                Scene {
+                    frame,
+                    blobs: &self.seg.blobs,
+                    params: p,
+                    cal,
+                    lut,
+                    fg,
+                    s,
+                    s2,
+                }
+            };
+        }
+        let cands = plate::candidates(&scene!());
+        let robots = plate::select(&scene!(), &cands);
+        // the ball: coarse to fine, the reach of its group-of-dots rule
+        // (plus a dot) is classified around each red blob the search gets
+        // to, in turn, the blobs found again with its pixels
+        self.discs.clear();
+        let (check_side, reach) = (
+            (p.max_blob_side_px * s).ceil() as u32,
+            2.8 * p.dot_distance_px * s + 8.0 * s,
+        );
+        // the colours the ball's rules look at (the team colours' blobs stay
+        // those the plates were found from)
+        let ball_colours = [ColourName::Red, ColourName::Pink, ColourName::Green]
+            .map(crate::colour::colour_bit)
+            .iter()
+            .fold(0, |a, b| a | b);
+        let ball = loop {
+            let classified = |c: [f64; 2]| !p.coarse_to_fine || self.discs.contains(&c);
+            match ball::find(&scene!(), &cands, &robots, classified) {
+                ball::Search::Done(ball) => break ball,
+                ball::Search::Needs(c) => {
+                    self.discs.push(c);
+                    let first = self.rects.len();
+                    disc_strips(c, reach, fg.rows.len(), &mut self.rects);
+                    let (rows, data) = (&fg.rows, frame.data());
+                    let added =
+                        self.seg
+                            .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing);
+                    self.seg
+                        .update_blobs(ball_colours, added, w, h, rows, min_area, check_side);
+                }
+            }
         };
-        let cands = plate::candidates(&scene);
-        let robots = plate::select(&scene, &cands);
-        let ball = ball::find(&scene, &cands, &robots);
         self.candidates = cands;
         Ok(Detections { robots, ball })
     }
@@ -504,6 +553,7 @@ fn windows(
     min: &CoarseMinimums,
     p: &DetectorParams,
     s: f64,
+    near_marker: &mut Vec<bool>,
     out: &mut Vec<(usize, usize, usize, usize)>,
 ) {
     out.clear();
@@ -538,7 +588,8 @@ fn windows(
     // at once
     const G: usize = 8;
     let (gw, gh) = (width / G + 1, height / G + 1);
-    let mut near_marker = vec![false; gw * gh];
+    near_marker.clear();
+    near_marker.resize(gw * gh, false);
     let search = half + 2.0;
     for m in &markers {
         let gx = |x: f64| (x.max(0.0) as usize / G).min(gw - 1);
@@ -691,7 +742,7 @@ fn windows(
             push(b.cx, b.cy, b.cx, b.cy, team_reach);
         }
     }
-    // red blobs: the blob itself first (see `ball_windows` for the rest)
+    // red blobs: the blob itself first (the reach of the ball's rules around it comes later, see `Detector::detect`)
     for b in &coarse[ColourName::Red as usize] {
         // the ball's own rules, loosely: size, thickness, shape, fill
         let (bw, bh) = (b.width() as f64, b.height() as f64);
@@ -724,27 +775,6 @@ fn in_x<'l, 'b>(list: &'l [&'b Blob], x0: f64, x1: f64) -> &'l [&'b Blob] {
 /// Margin around a coarse red blob's box classified at full resolution
 /// to see the blob itself (a blob cut by it is looked at further anyway).
 const BALL_MARGIN_PX: f64 = 8.0;
-
-/// Full-resolution windows, the reach of the ball's group-of-dots rule
-/// plus a dot, around every red blob of the fine pass that can be the ball
-/// by its own rules (size, shape, fill, whole, on the pitch). The rule
-/// looks at dots by their distance from the blob's centroid, so each
-/// window is a disc, pushed as one strip of rows a cell (2 px) tall at a
-/// time.
-fn ball_windows(
-    red: &[Blob],
-    fg: &FrameGeometry,
-    p: &DetectorParams,
-    s: f64,
-    out: &mut Vec<(usize, usize, usize, usize)>,
-) {
-    let reach = 2.8 * p.dot_distance_px * s + 8.0 * s;
-    for b in red {
-        if ball::ball_shaped(b, p, s) && fg.on_pitch(centroid(b)) {
-            disc_strips(centroid(b), reach, fg.rows.len(), out);
-        }
-    }
-}
 
 /// The pixels within `r` of `c` in rows `0..height` as inclusive
 /// rectangles `(x0, y0, x1, y1)` of whole 2 x 2 cells, one per cell row
@@ -907,7 +937,15 @@ mod tests {
                 16,
             ));
             let mut out = Vec::new();
-            windows(&coarse, (640, 480), &min, &p, 1.0, &mut out);
+            windows(
+                &coarse,
+                (640, 480),
+                &min,
+                &p,
+                1.0,
+                &mut Vec::new(),
+                &mut out,
+            );
             out
         };
         let reach = (p.window_px / 2.0 + 2.0 + 7.0) as usize;

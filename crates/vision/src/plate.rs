@@ -125,6 +125,7 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
     // each level
     let mut found = Vec::new();
     let (mut win_levels, mut masks, mut regions) = (Vec::new(), Vec::new(), MaskRegions::default());
+    let mut rows = RowScratch::default();
     for (j, (colour, list)) in markers.into_iter().enumerate() {
         // (bounding box, entries)
         let mut groups: Vec<(Rect, Vec<usize>)> = Vec::new();
@@ -141,7 +142,7 @@ pub(crate) fn candidates(scene: &Scene<'_>) -> Vec<PlateCandidate> {
             }
         }
         for (rect, members) in groups {
-            window_levels(&scene.frame, rect, scene.lut, &mut win_levels);
+            window_levels(&scene.frame, rect, scene.lut, &mut rows, &mut win_levels);
             // this colour's levels, level k at bit k - 1
             let shift = if colour == ColourName::Pink { 0 } else { 4 };
             masks.clear();
@@ -223,6 +224,7 @@ pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDe
     let mut accepted_centres: Vec<[f64; 2]> = Vec::new();
     // refinement weights per colour, built when first needed
     let mut weights: [Option<DotWeight>; 5] = [None, None, None, None, None];
+    let mut scratch = DotScratch::default();
     for cand in cands.iter().filter(|c| c.confidence >= p.min_confidence) {
         // no odd dot seen, no heading to report (see above)
         let Some(odd) = cand.odd_dot.as_ref() else {
@@ -259,8 +261,13 @@ pub(crate) fn select(scene: &Scene<'_>, cands: &[PlateCandidate]) -> Vec<RobotDe
             }
         }
         let weight = |c: ColourName| weights[c as usize].as_ref().expect("built above");
-        let px = refine_dot(&scene.frame, &cand.centre, weight(team_colour));
-        let o = refine_dot(&scene.frame, odd, weight(odd_colour));
+        let px = refine_dot(
+            &scene.frame,
+            &cand.centre,
+            weight(team_colour),
+            &mut scratch,
+        );
+        let o = refine_dot(&scene.frame, odd, weight(odd_colour), &mut scratch);
         let heading_deg = wrap_deg(screen_angle_deg(o, px) + scene.cal.plate.heading_offset_deg);
         robots.push(RobotDetection {
             team: cand.team,
@@ -492,11 +499,12 @@ fn window_levels(
     frame: &RgbFrame<'_>,
     win: (usize, usize, usize, usize),
     lut: &ColourLut,
+    scratch: &mut RowScratch,
     out: &mut Vec<u8>,
 ) {
     out.clear();
     out.reserve((win.2 + 1 - win.0) * (win.3 + 1 - win.1));
-    smoothed_rows(frame, win, |_, row| {
+    smoothed_rows(frame, win, scratch, |_, row| {
         out.extend(
             row.chunks_exact(3)
                 .map(|p| lut.levels_bins(p[0] >> SHIFT, p[1] >> SHIFT, p[2] >> SHIFT)),
@@ -523,7 +531,12 @@ fn window_levels(
 /// wall-time samples), two dots per reported robot.
 /// A shift further than the dot's radius from the centroid is not trusted
 /// (the centroid is kept).
-fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
+fn refine_dot(
+    frame: &RgbFrame<'_>,
+    blob: &Blob,
+    wt: &DotWeight,
+    scratch: &mut DotScratch,
+) -> [f64; 2] {
     let c0 = centroid(blob);
     let (w, h) = (frame.width(), frame.height());
     let radius = (blob.area as f64 / std::f64::consts::PI).sqrt();
@@ -538,10 +551,10 @@ fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
     // pixels the shift can reach (it is not trusted beyond `radius`)
     let reach = (r + 1.0).powi(2);
     // the weighted pixels: (x, y, weight)
-    let mut px: Vec<(f32, f32, f32)> = Vec::with_capacity(256);
-    let mut ks: Vec<f32> = Vec::with_capacity(win.2 + 9 - win.0);
-    smoothed_rows(frame, win, |y, row| {
-        wt.of_row_fast(row, &mut ks);
+    let DotScratch { rows, px, ks } = scratch;
+    px.clear();
+    smoothed_rows(frame, win, rows, |y, row| {
+        wt.of_row_fast(row, ks);
         let yf = y as f64;
         for (i, &k) in ks.iter().enumerate() {
             let xf = (win.0 + i) as f64;
@@ -558,7 +571,7 @@ fn refine_dot(frame: &RgbFrame<'_>, blob: &Blob, wt: &DotWeight) -> [f64; 2] {
     for _ in 0..5 {
         let (cx, cy) = (c[0] as f32, c[1] as f32);
         let (mut sw, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
-        for &(x, y, wt) in &px {
+        for &(x, y, wt) in px.iter() {
             // branch-free: the disc's pixels count
             let inside = ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r2) as u8 as f32;
             let k = wt * inside;
@@ -646,7 +659,8 @@ impl DotWeight {
     fn of_row(&self, row: &[u8], out: &mut Vec<f32>) {
         let n = row.len() / 3;
         out.clear();
-        for chunk in row.chunks(24) {
+        out.resize(n, 0.0);
+        for (chunk, o) in row.chunks(24).zip(out.chunks_mut(8)) {
             let (mut r, mut g, mut b) = ([0f32; 8], [0f32; 8], [0f32; 8]);
             for (k, p) in chunk.chunks_exact(3).enumerate() {
                 (r[k], g[k], b[k]) = (p[0] as f32, p[1] as f32, p[2] as f32);
@@ -655,9 +669,8 @@ impl DotWeight {
             for i in 0..8 {
                 k[i] = self.of_f32(r[i], g[i], b[i]);
             }
-            out.extend_from_slice(&k[..(chunk.len() / 3)]);
+            o.copy_from_slice(&k[..o.len()]);
         }
-        debug_assert_eq!(out.len(), n);
     }
 
     /// The weight of one pixel, without branches (selects only, so that
@@ -724,6 +737,7 @@ impl DotWeight {
 fn smoothed_rows(
     frame: &RgbFrame<'_>,
     (x0, y0, x1, y1): (usize, usize, usize, usize),
+    scratch: &mut RowScratch,
     mut f: impl FnMut(usize, &[u8]),
 ) {
     let (w, h) = (frame.width(), frame.height());
@@ -735,7 +749,14 @@ fn smoothed_rows(
     // frame's edge pixels stand in for their missing neighbours
     let (a, b) = (3 * x0, 3 * (x1 + 1));
     let (la, rb) = (a.saturating_sub(3), (b + 3).min(3 * w));
-    let mut hs = vec![0u16; n * (yb + 1 - ya)];
+    // every value of both buffers is written before it is read
+    let RowScratch {
+        sums: hs,
+        row: rgb_row,
+    } = scratch;
+    hs.resize(n * (yb + 1 - ya), 0);
+    rgb_row.resize(n, 0);
+    let (hs, rgb_row) = (&mut hs[..n * (yb + 1 - ya)], &mut rgb_row[..n]);
     for (y, out) in (ya..=yb).zip(hs.chunks_exact_mut(n)) {
         let row = &data[y * w * 3..(y + 1) * w * 3];
         // bytes a..b, with a left and a right neighbour 3 bytes away
@@ -756,7 +777,6 @@ fn smoothed_rows(
             out[i - a] = left(i) as u16 + 2 * row[i] as u16 + right(i) as u16;
         }
     }
-    let mut rgb_row = vec![0u8; n];
     for y in y0..=y1 {
         let (ra, rm, rb) = (y.saturating_sub(1) - ya, y - ya, (y + 1).min(h - 1) - ya);
         let (up, mid, down) = (
@@ -767,8 +787,25 @@ fn smoothed_rows(
         for (((o, &u), &m), &d) in rgb_row.iter_mut().zip(up).zip(mid).zip(down) {
             *o = ((u as u32 + 2 * m as u32 + d as u32 + 8) >> 4) as u8;
         }
-        f(y, &rgb_row);
+        f(y, rgb_row);
     }
+}
+
+/// Buffers of [`refine_dot`], kept between calls.
+#[derive(Default)]
+struct DotScratch {
+    rows: RowScratch,
+    /// The weighted pixels: (x, y, weight).
+    px: Vec<(f32, f32, f32)>,
+    /// A row's weights.
+    ks: Vec<f32>,
+}
+
+/// Buffers of [`smoothed_rows`], kept between calls.
+#[derive(Default)]
+struct RowScratch {
+    sums: Vec<u16>,
+    row: Vec<u8>,
 }
 
 #[cfg(test)]
@@ -903,6 +940,8 @@ mod tests {
             data[(y as usize * w + x as usize) * 3 + ch] as u32
         };
         // windows inside, at every edge and corner, one pixel, whole frame
+        // (one scratch for all: what the last call left is overwritten)
+        let mut scratch = RowScratch::default();
         for win in [
             (3, 4, 10, 9),
             (0, 0, 5, 5),
@@ -913,7 +952,7 @@ mod tests {
             (0, 0, 22, 16),
         ] {
             let mut seen = 0;
-            smoothed_rows(&frame, win, |y, row| {
+            smoothed_rows(&frame, win, &mut scratch, |y, row| {
                 for (i, rgb) in row.chunks_exact(3).enumerate() {
                     seen += 1;
                     let x = win.0 + i;

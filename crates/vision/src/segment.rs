@@ -503,6 +503,50 @@ impl Segmenter {
         std::mem::swap(&mut self.blobs[c as usize], blobs);
     }
 
+    /// After [`Segmenter::extend`] returned `added`, the blobs of the
+    /// colours whose class bits are in `colours`, for the grown region:
+    /// those with bits in `added` found again (as
+    /// [`Segmenter::region_blobs`]), the others kept with their clipped
+    /// marks set again (the same blobs as finding them again: they got no
+    /// new runs). The other colours' blobs are left as they are.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_blobs(
+        &mut self,
+        colours: u8,
+        added: u8,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        min_area: u32,
+        check_side: u32,
+    ) {
+        self.region_blobs_except(
+            width,
+            height,
+            rows,
+            min_area,
+            check_side,
+            !(added & colours),
+        );
+        for c in ColourName::ALL {
+            if colours & !added & colour_bit(c) != 0 {
+                let mut blobs = std::mem::take(&mut self.blobs[c as usize]);
+                for b in blobs.iter_mut() {
+                    b.clipped = false;
+                }
+                self.mark_clipped(width, height, rows, check_side, &mut blobs);
+                self.blobs[c as usize] = blobs;
+            }
+        }
+    }
+
+    /// `blobs` (found by [`Segmenter::region_colour_blobs`] for colour
+    /// `c` from the region as it is now) become that colour's
+    /// [`Segmenter::blobs`]; `blobs` gets the old list (scratch).
+    pub fn set_blobs(&mut self, c: ColourName, blobs: &mut Vec<Blob>) {
+        std::mem::swap(&mut self.blobs[c as usize], blobs);
+    }
+
     /// Mark the blobs of `out` at most `check_side` pixels a side whose
     /// box, one pixel larger, reaches a crop pixel outside the region as
     /// [`Blob::clipped`].
@@ -528,9 +572,13 @@ impl Segmenter {
             let (lo, hi) = (x0.max(xs), x1.min(xe.saturating_sub(1)));
             lo <= hi && xs < xe && roi[(y / 2) * cw + lo / 2..=(y / 2) * cw + hi / 2].contains(&0)
         };
+        // (the region first: most blobs are inside it, where the crop
+        // need not be looked at)
         let px_out = |x: usize, y: usize| {
-            let (xs, xe) = crop(y);
-            x >= xs && x < xe && roi[(y / 2) * cw + x / 2] == 0
+            roi[(y / 2) * cw + x / 2] == 0 && {
+                let (xs, xe) = crop(y);
+                x >= xs && x < xe
+            }
         };
         for b in out.iter_mut() {
             // only blobs small enough to be a dot or a ball matter

@@ -166,3 +166,58 @@ fn coarse_to_fine_matches_a_full_pass_on_drawn_plates() {
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn the_ball_search_classifies_the_reach_of_the_red_blobs_it_gets_to_only() {
+    // coarse to fine, the reach of the group-of-dots rule is classified
+    // around a red blob only when the search gets to it: largest first,
+    // until one is the ball
+    let l = common::label("pitch1.png");
+    let src = common::load("pitch1.png");
+    let cal = common::calibrate(&l, &src, 2);
+    let ball = l.ball.unwrap();
+    let red = *src.get_pixel(ball[0].round() as u32, ball[1].round() as u32);
+    let disc = |img: &mut image::RgbImage, c: [f64; 2], r: f64| {
+        for y in (c[1] - r).floor() as u32..=(c[1] + r).ceil() as u32 {
+            for x in (c[0] - r).floor() as u32..=(c[0] + r).ceil() as u32 {
+                if (x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2) <= r * r {
+                    img.put_pixel(x, y, red);
+                }
+            }
+        }
+    };
+    // a large red blob (a, first in the search) and a smaller one (b)
+    let (a, b) = ([200.0, 240.0], [450.0, 250.0]);
+    // a pixel 30 px from b, beyond its own window (its box and 8 px) but
+    // within the reach of the rule (2.8 dot spacings and 8 px, 38.8 px)
+    let beside_b = (b[0] as usize + 30, b[1] as usize);
+    let covered = |d: &Detector, (x, y): (usize, usize)| {
+        d.windows()
+            .iter()
+            .any(|w| w.0 <= x && x <= w.2 && w.1 <= y && y <= w.3)
+    };
+    for grouped in [false, true] {
+        let mut img = common::load("empty-pitch303.png");
+        disc(&mut img, a, 6.0);
+        disc(&mut img, b, 5.0);
+        if grouped {
+            // two dots of a size like a's beside it: a is one of a group
+            // of dots (a plate whose centre was not seen), not the ball
+            disc(&mut img, [a[0] - 16.0, a[1]], 3.8);
+            disc(&mut img, [a[0], a[1] + 16.0], 3.8);
+        }
+        let img = common::noisy(&img, 3.0, 7);
+        let mut d = Detector::new(&cal).unwrap();
+        let found = d.detect(RgbFrame::from_image(&img).unwrap()).unwrap();
+        let want = if grouped { b } else { a };
+        let got = found.ball.as_ref().map(|x| x.px);
+        assert!(
+            got.is_some_and(|p| (p[0] - want[0]).abs() < 1.0 && (p[1] - want[1]).abs() < 1.0),
+            "grouped {grouped}: ball {got:?}, want {want:?}"
+        );
+        // b's reach is classified only when a is not the ball
+        assert_eq!(covered(&d, beside_b), grouped, "grouped {grouped}");
+        let full = detect(&cal, &img, false);
+        same(&found, &full).unwrap_or_else(|e| panic!("grouped {grouped}: {e}"));
+    }
+}
