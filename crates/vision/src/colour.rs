@@ -108,6 +108,7 @@ pub fn bins_index(bins: &[u8], out: &mut [u32]) {
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 #[allow(unsafe_code)]
 pub unsafe fn classify_smoothed_avx2(v: &[u16], x0: usize, lut: &ColourLut, out: &mut [u8]) {
     use std::arch::x86_64::{
@@ -232,6 +233,7 @@ pub unsafe fn classify_smoothed_avx2(v: &[u16], x0: usize, lut: &ColourLut, out:
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 #[allow(unsafe_code)]
 pub unsafe fn classify_cells_avx2(rgb: &[u8], lut: &ColourLut, out: &mut [u8]) {
     use std::arch::x86_64::{

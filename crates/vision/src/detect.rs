@@ -598,10 +598,11 @@ fn windows(
             near_marker[y * gw + gx(m.cx - search)..=y * gw + gx(m.cx + search)].fill(true);
         }
     }
-    // (`as usize` takes a negative or NaN centroid to 0, as `max(0.0)`
-    // did; a coarse centroid is at least 0.5 anyway)
+    // (`as u32` takes a negative or NaN centroid to 0, as `max(0.0)`
+    // did, a coarse centroid is at least 0.5 anyway, and a huge one to
+    // the last cell; it is cheaper than `as usize`)
     let may_have_markers = |b: &Blob| {
-        let (x, y) = (b.cx as usize / G, b.cy as usize / G);
+        let (x, y) = (b.cx as u32 as usize / G, b.cy as u32 as usize / G);
         near_marker[y.min(gh - 1) * gw + x.min(gw - 1)]
     };
     // whole dots around every centroid the plate rules look at (half +
