@@ -97,7 +97,7 @@ impl CameraModel {
     }
 }
 
-/// A plane-to-plane projective map (3 x 3, row-major, h[8] = 1).
+/// A plane-to-plane projective map (3 x 3, row-major, h\[8\] = 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Homography(pub [f64; 9]);
 

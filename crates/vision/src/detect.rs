@@ -543,8 +543,9 @@ impl CoarseMinimums {
 /// Full-resolution windows from the coarse blobs: around every team-colour
 /// blob that could hold a centre dot and has a marker-coloured blob near it,
 /// the marker window plus a dot spacing (plate rules look at whole dots in
-/// it); around every red blob that could be the ball, the reach of the
-/// ball's group-of-dots rule plus a dot. A team-colour blob too large to be
+/// it); around every red blob that could be the ball, its box plus
+/// [`BALL_MARGIN_PX`] (the reach of the ball's rules around it is
+/// classified later, in [`Detector::detect`]). A team-colour blob too large to be
 /// a dot (it may have merged with a dot at the coarse pass's looser
 /// thresholds) gets windows around the marker blobs near it instead.
 fn windows(
@@ -743,7 +744,8 @@ fn windows(
             push(b.cx, b.cy, b.cx, b.cy, team_reach);
         }
     }
-    // red blobs: the blob itself first (the reach of the ball's rules around it comes later, see `Detector::detect`)
+    // red blobs: the blob itself (the reach of the ball's rules around it
+    // comes later, see `Detector::detect`)
     for b in &coarse[ColourName::Red as usize] {
         // the ball's own rules, loosely: size, thickness, shape, fill
         let (bw, bh) = (b.width() as f64, b.height() as f64);
