@@ -429,16 +429,17 @@ impl Detector {
                 ));
             }
             let red_bit = crate::colour::colour_bit(ColourName::Red);
-            let added = match self.rects.len() > first {
-                true => self
-                    .seg
-                    .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing),
-                false => 0,
+            let grown = self.rects.len() > first;
+            let added = if grown {
+                self.seg
+                    .extend(data, w, h, rows, &self.rects[first..], lut, p.smoothing)
+            } else {
+                0
             };
             if added & red_bit != 0 {
                 red_blobs(&mut self.seg, &mut red);
             }
-            if self.rects.len() > first && added & red_bit == 0 {
+            if grown && added & red_bit == 0 {
                 // no new red runs: the same blobs, their clipped marks set
                 // again for the grown region
                 self.seg
