@@ -35,6 +35,10 @@ const PLATE_DOT: f64 = 1.5;
 /// Within this many nominal spacings of a reported robot's centre (its
 /// candidate's square is checked as well).
 const NEAR_ROBOT: f64 = 1.0;
+/// Group-of-dots rule: neighbours count up to this many dot spacings from
+/// the ball candidate (the disc classified around it, coarse to fine, is
+/// this reach plus a dot; see `Detector::detect`).
+pub(crate) const GROUP_REACH: f64 = 2.8;
 /// Group-of-dots rule: neighbours count from this share of the ball
 /// candidate's area (a plate's dots are of one size; interference splinters
 /// and fringes beside a ball are much smaller than it).
@@ -155,7 +159,7 @@ pub(crate) fn find(
             let oc = centroid(o);
             let d = dist(oc, bc);
             if d > 0.6 * dd
-                && d < 2.8 * dd
+                && d < GROUP_REACH * dd
                 && o.area as f64 >= NEIGHBOUR_AREA_SHARE * b.area as f64
                 && !explained(oc)
                 // a dot seen in two colours (pink and red) is one dot

@@ -386,10 +386,12 @@ impl Detector {
         let min_area = (p.marker_area.0.min(p.centre_area.0).min(p.ball_area.0) * s2)
             .floor()
             .max(1.0) as u32;
+        // blobs this large or smaller may be cut by the region (larger
+        // ones are never a dot or the ball)
+        let check_side = (p.max_blob_side_px * s).ceil() as u32;
         let gains = self.lighting.measure(frame, &fg.rows);
         if p.coarse_to_fine {
             let lut = self.lighting.lut(&self.lut, gains);
-            let check_side = (p.max_blob_side_px * s).ceil() as u32;
             // the smallest coarse blob `windows` looks at
             let min = CoarseMinimums::new(p, s2);
             let coarse_min = min.team.min(min.marker).min(min.red).floor().max(1.0) as u32;
@@ -485,10 +487,7 @@ impl Detector {
         // (plus a dot) is classified around each red blob the search gets
         // to, in turn, the blobs found again with its pixels
         self.discs.clear();
-        let (check_side, reach) = (
-            (p.max_blob_side_px * s).ceil() as u32,
-            2.8 * p.dot_distance_px * s + 8.0 * s,
-        );
+        let reach = ball::GROUP_REACH * p.dot_distance_px * s + 8.0 * s;
         // the colours the ball's rules look at (the team colours' blobs stay
         // those the plates were found from)
         let ball_colours = [ColourName::Red, ColourName::Pink, ColourName::Green]

@@ -496,11 +496,8 @@ impl Segmenter {
         rows: &[(u16, u16)],
         check_side: u32,
     ) {
-        for b in blobs.iter_mut() {
-            b.clipped = false;
-        }
-        self.mark_clipped(width, height, rows, check_side, blobs);
-        std::mem::swap(&mut self.blobs[c as usize], blobs);
+        self.mark_clipped_again(width, height, rows, check_side, blobs);
+        self.set_blobs(c, blobs);
     }
 
     /// After [`Segmenter::extend`] returned `added`, the blobs of the
@@ -531,10 +528,7 @@ impl Segmenter {
         for c in ColourName::ALL {
             if colours & !added & colour_bit(c) != 0 {
                 let mut blobs = std::mem::take(&mut self.blobs[c as usize]);
-                for b in blobs.iter_mut() {
-                    b.clipped = false;
-                }
-                self.mark_clipped(width, height, rows, check_side, &mut blobs);
+                self.mark_clipped_again(width, height, rows, check_side, &mut blobs);
                 self.blobs[c as usize] = blobs;
             }
         }
@@ -545,6 +539,22 @@ impl Segmenter {
     /// [`Segmenter::blobs`]; `blobs` gets the old list (scratch).
     pub fn set_blobs(&mut self, c: ColourName, blobs: &mut Vec<Blob>) {
         std::mem::swap(&mut self.blobs[c as usize], blobs);
+    }
+
+    /// [`Segmenter::mark_clipped`] for blobs marked before: their marks
+    /// cleared first, then set for the region as it is now.
+    fn mark_clipped_again(
+        &self,
+        width: usize,
+        height: usize,
+        rows: &[(u16, u16)],
+        check_side: u32,
+        blobs: &mut [Blob],
+    ) {
+        for b in blobs.iter_mut() {
+            b.clipped = false;
+        }
+        self.mark_clipped(width, height, rows, check_side, blobs);
     }
 
     /// Mark the blobs of `out` at most `check_side` pixels a side whose
