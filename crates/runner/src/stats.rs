@@ -553,6 +553,7 @@ mod tests {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [2100.0, 500.0],
+                confidence: 1.0,
             }),
         };
         c.add_frame(&truth(), &det, false, &[]);

@@ -61,7 +61,11 @@ fn main() {
             println!("  EXTRA {e}");
         }
         match (s.ball_err, s.ball_missing, s.ball_extra) {
-            (Some(e), _, _) => println!("  ball {:.2} px", e),
+            (Some(e), _, _) => println!(
+                "  ball {:.2} px, conf {:.2}",
+                e,
+                d.ball.as_ref().map_or(0.0, |b| b.confidence)
+            ),
             (None, true, true) => println!("  ball WRONG at {:?}", d.ball.as_ref().map(|b| b.px)),
             (None, true, false) => println!("  ball MISSING"),
             (None, false, true) => println!("  ball EXTRA at {:?}", d.ball.as_ref().map(|b| b.px)),

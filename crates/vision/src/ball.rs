@@ -43,6 +43,8 @@ pub(crate) const GROUP_REACH: f64 = 2.8;
 /// candidate's area (a plate's dots are of one size; interference splinters
 /// and fringes beside a ball are much smaller than it).
 const NEIGHBOUR_AREA_SHARE: f64 = 0.3;
+/// The ball's diameter, mm (REFERENCE.md).
+const BALL_MM: f64 = 49.0;
 
 /// A plate candidate's square: centre, unit vectors along its sides, and
 /// its dot spacing in px.
@@ -109,6 +111,33 @@ pub(crate) fn ball_shaped(b: &Blob, p: &DetectorParams, s: f64) -> bool {
         && lo >= p.ball_min_side_px * s
         && hi <= 2.0 * lo
         && b.fill() >= 0.55
+}
+
+/// `(x - lo) / (hi - lo)`, held to 0..1.
+fn ramp(x: f64, lo: f64, hi: f64) -> f64 {
+    ((x - lo) / (hi - lo)).clamp(0.0, 1.0)
+}
+
+/// How sure a red blob that passed the ball's rules is the ball, 0 to 1:
+/// the least of how well it fills its box (a disc fills 0.79, a small
+/// pixelated one down to 0.67, full marks from 0.65; the rules take 0.55
+/// and up), how near its width is to its height (the rules take
+/// half and up) and how near its size is to a 49 mm ball's at that place
+/// of the pitch, `expected_px` across (a whole ball, blurred, is about
+/// that or somewhat more; a ball partly hidden, in shadow or darkened, is
+/// less). A ball seen whole scores 1; a part of one, or a red thing of
+/// another size or shape, less.
+fn confidence(b: &Blob, expected_px: f64) -> f64 {
+    let (lo, hi) = (
+        b.width().min(b.height()) as f64,
+        b.width().max(b.height()) as f64,
+    );
+    let fill = ramp(b.fill(), 0.55, 0.65);
+    let aspect = ramp(lo / hi, 0.5, 0.8);
+    // the diameter of a disc of the blob's area, against the expected one
+    let r = (4.0 * b.area as f64 / std::f64::consts::PI).sqrt() / expected_px;
+    let size = ramp(r, 0.45, 0.8).min(1.0 - ramp(r, 1.7, 2.5));
+    fill.min(aspect).min(size)
 }
 
 /// Where [`find`] got to.
@@ -189,11 +218,75 @@ pub(crate) fn find(
             return Search::Needs(bc);
         }
         if !in_group(b) && !mostly_pink(b) {
+            let pitch_mm = fg.geometry.px_to_pitch(bc);
+            // the floor's scale at the ball: mm per px along x and y
+            let mm_x = dist(fg.geometry.px_to_pitch([bc[0] + 1.0, bc[1]]), pitch_mm);
+            let mm_y = dist(fg.geometry.px_to_pitch([bc[0], bc[1] + 1.0]), pitch_mm);
+            let expected_px = BALL_MM / (mm_x * mm_y).sqrt().max(1e-9);
             return Search::Done(Some(BallDetection {
                 px: bc,
-                pitch_mm: fg.geometry.px_to_pitch(bc),
+                pitch_mm,
+                confidence: confidence(b, expected_px),
             }));
         }
     }
     Search::Done(None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blob of the pixels within `r` of (0, 0) for which `keep` holds.
+    fn disc(r: f64, keep: impl Fn(f64, f64) -> bool) -> Blob {
+        let (mut area, mut sx, mut sy) = (0u32, 0.0, 0.0);
+        let (mut x0, mut y0, mut x1, mut y1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
+        let n = r.ceil() as i32;
+        for y in -n..=n {
+            for x in -n..=n {
+                let (fx, fy) = (x as f64, y as f64);
+                if fx * fx + fy * fy <= r * r && keep(fx, fy) {
+                    area += 1;
+                    sx += fx;
+                    sy += fy;
+                    (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                }
+            }
+        }
+        let at = |v: i32| (v + 50) as u16;
+        Blob {
+            colour: ColourName::Red,
+            area,
+            cx: 50.0 + sx / area as f64,
+            cy: 50.0 + sy / area as f64,
+            x_min: at(x0),
+            y_min: at(y0),
+            x_max: at(x1),
+            y_max: at(y1),
+            clipped: false,
+        }
+    }
+
+    #[test]
+    fn a_whole_ball_is_certain_and_a_part_or_a_wrong_size_is_not() {
+        // a whole ball of about the expected size, a little blurred or not
+        for r in [4.5, 5.0, 5.5, 6.5, 8.0] {
+            let c = confidence(&disc(r, |_, _| true), 10.0);
+            assert_eq!(c, 1.0, "radius {r}");
+        }
+        // half a ball (hidden by a robot, or only its lit side in the dark)
+        let half = confidence(&disc(5.0, |x, _| x >= 0.0), 10.0);
+        assert!(half < 0.3, "{half}");
+        // two thirds of it
+        let most = confidence(&disc(5.0, |x, _| x >= -1.7), 10.0);
+        assert!(most < 1.0 && most > half, "{most} {half}");
+        // a red disc far too small or far too large for the ball here
+        for (r, e) in [(2.0, 10.0), (14.0, 10.0)] {
+            let c = confidence(&disc(r, |_, _| true), e);
+            assert!(c < 0.2, "radius {r}: {c}");
+        }
+        // a ring (a red thing with a hole) fills its box less
+        let ring = confidence(&disc(6.0, |x, y| x * x + y * y >= 12.0), 12.0);
+        assert!(ring < 0.5, "{ring}");
+    }
 }

@@ -149,6 +149,7 @@ mod tests {
             ball: Some(BallDetection {
                 px: [ball_x / 5.0, 50.0],
                 pitch_mm: [ball_x, 500.0],
+                confidence: 1.0,
             }),
         }
     }

@@ -73,8 +73,20 @@ pub struct RobotDetection {
 /// The ball found in a frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BallDetection {
+    /// Raw pixel position of the ball's centre.
     pub px: [f64; 2],
+    /// Position on the pitch, mm.
     pub pitch_mm: [f64; 2],
+    /// 0 (guess) to 1 (certain): how round the red blob is and how near
+    /// its size is to the ball's; lower for a ball partly hidden or in
+    /// poor light.
+    #[serde(default = "certain")]
+    pub confidence: f64,
+}
+
+/// The confidence of a ball read from data written before it had one.
+fn certain() -> f64 {
+    1.0
 }
 
 /// Everything found in one frame.

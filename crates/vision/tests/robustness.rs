@@ -146,10 +146,11 @@ fn brightness_changes_give_no_wrong_answer() {
             // (blurred frame: 4 px off at x0.55)
             let found = no_wrong_answer_ball_within(&l, &d, &format!("brightness x{k}"), 5.0);
             eprintln!(
-                "{} brightness x{k}: {found}/{} robots, ball {}",
+                "{} brightness x{k}: {found}/{} robots, ball {:?} label {:?}",
                 l.image,
                 l.robots.len(),
-                d.ball.is_some()
+                d.ball,
+                l.ball
             );
         }
     }
@@ -276,6 +277,43 @@ fn a_blue_ball_is_not_the_ball_nor_a_robot() {
             "blue ball",
         );
         assert_eq!(found, l.robots.len(), "{}", l.image);
+    }
+}
+
+/// Half of the ball hidden (painted over with the floor's colour, from
+/// each of four sides in turn): the ball, if still reported, is reported
+/// with clearly lower confidence than the whole one, and nothing else
+/// changes.
+#[test]
+fn a_half_hidden_ball_has_lower_confidence() {
+    for (l, img, cal) in frames() {
+        let b = l.ball.unwrap();
+        let whole = detect(&cal, &img).ball.expect("the whole ball");
+        assert!(whole.confidence >= 0.4, "{}: {whole:?}", l.image);
+        let floor = plate_colour(&img, &cal, [b[0], b[1] + 14.0]);
+        for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            let mut m = img.clone();
+            for y in (b[1] - 10.0) as u32..=(b[1] + 10.0) as u32 {
+                for x in (b[0] - 10.0) as u32..=(b[0] + 10.0) as u32 {
+                    let (rx, ry) = (x as f64 - whole.px[0], y as f64 - whole.px[1]);
+                    if rx * dx + ry * dy >= 0.0 && rx.hypot(ry) <= 10.0 {
+                        m.put_pixel(x, y, image::Rgb(floor));
+                    }
+                }
+            }
+            let d = detect(&cal, &m);
+            let what = format!("ball hidden on side ({dx}, {dy})");
+            let found = no_wrong_answer_ball_within(&l, &d, &what, 6.0);
+            assert_eq!(found, l.robots.len(), "{} {what}", l.image);
+            eprintln!("{} {what}: {:?}", l.image, d.ball);
+            if let Some(half) = &d.ball {
+                assert!(
+                    half.confidence < 0.6 && whole.confidence - half.confidence >= 0.4,
+                    "{} {what}: {half:?}, whole {whole:?}",
+                    l.image
+                );
+            }
+        }
     }
 }
 

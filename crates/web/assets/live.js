@@ -84,6 +84,18 @@ function draw() {
       const b = t.detections.ball;
       fctx.strokeStyle = '#fff'; fctx.setLineDash([3, 3]);
       fctx.beginPath(); fctx.arc(b.px[0], b.px[1], 9, 0, 2 * Math.PI); fctx.stroke(); fctx.setLineDash([]);
+      // with no world model on show (a still image), say how sure vision is
+      if (!(t.robots && t.robots.length) && typeof b.confidence === 'number') {
+        const label = `ball ${(b.confidence * 100).toFixed(0)}%`;
+        fctx.save();
+        fctx.font = 'bold 12px system-ui, sans-serif';
+        fctx.lineWidth = 3; fctx.strokeStyle = '#000'; fctx.fillStyle = '#fff';
+        const w = fctx.measureText(label).width;
+        const lx = b.px[0] + 11 + w > frameCanvas.width ? b.px[0] - 11 - w : b.px[0] + 11;
+        const ly = Math.max(12, b.px[1] - 7);
+        fctx.strokeText(label, lx, ly); fctx.fillText(label, lx, ly);
+        fctx.restore();
+      }
       drawn.push({ kind: 'detected-ball', x: b.px[0], y: b.px[1] });
     }
   }
@@ -151,6 +163,9 @@ function drawPitch(t) {
   if (t.ball) {
     TL.path(c, [t.ball.pitch_mm, ...(t.ball.predicted_mm || [])].map((p) => [X(p[0]), Y(p[1])]), '#ff9f0a');
     TL.ball(c, X(t.ball.pitch_mm[0]), Y(t.ball.pitch_mm[1]));
+  } else if (!(t.robots && t.robots.length) && t.detections.ball) {
+    // no world model (a still image): the ball as vision saw it
+    TL.ball(c, X(t.detections.ball.pitch_mm[0]), Y(t.detections.ball.pitch_mm[1]));
   }
   const robots = (t.robots && t.robots.length) ? t.robots
     : (t.detections.robots || []).map((r) => ({ id: '', team: r.team, role: r.role, pitch_mm: r.pitch_mm, heading_deg: r.heading_deg }));

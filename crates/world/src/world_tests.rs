@@ -295,6 +295,7 @@ fn update_positions_tracks_and_converts_headings() {
         ball: Some(BallDetection {
             px: [0.0, 0.0],
             pitch_mm: [1500.0, 1100.0],
+            confidence: 1.0,
         }),
     };
     w.update_positions(&det, frame(0));
@@ -329,6 +330,7 @@ fn ball_hidden_by_its_holder_follows_it() {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [1090.0, 1000.0],
+                confidence: 1.0,
             }),
         },
         frame(0),
@@ -358,6 +360,7 @@ fn ball_hidden_by_its_holder_follows_it() {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [1500.0, 1000.0],
+                confidence: 1.0,
             }),
         },
         frame(31),
@@ -378,6 +381,7 @@ fn ball_missing_away_from_robots_is_lost_after_n() {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [1500.0, 1100.0],
+                confidence: 1.0,
             }),
         },
         frame(0),
@@ -445,7 +449,7 @@ mod fuzz {
             for (robots, ball, ms) in frames {
                 let det = Detections {
                     robots,
-                    ball: ball.map(|(x, y)| BallDetection { px: [0.0, 0.0], pitch_mm: [x, y] }),
+                    ball: ball.map(|(x, y)| BallDetection { px: [0.0, 0.0], pitch_mm: [x, y], confidence: 1.0 }),
                 };
                 w.update_positions(&det, Duration::from_millis(ms));
                 w.update_positions_mapped(&det, Duration::from_millis(ms), &|p| [p[0] * 5.0, p[1] * 5.0]);
@@ -480,6 +484,7 @@ fn our_hidden_ball(grabbers: Grabbers, hidden: u32) -> World {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [1077.0, 1000.0],
+                confidence: 1.0,
             }),
         },
         frame(0),
@@ -547,6 +552,7 @@ fn held_ball_seen_far_away_is_free_again() {
             ball: Some(BallDetection {
                 px: [0.0, 0.0],
                 pitch_mm: [1400.0, 1500.0],
+                confidence: 1.0,
             }),
         },
         frame(6),
