@@ -7,7 +7,8 @@
 //! role are the label's, its centre within 1.5 px and heading within 8
 //! degrees; nothing may be invented (every reported robot is a labelled one
 //! within 3 px and 15 degrees, a reported ball within 5 px of the labelled
-//! one, nothing at all on the empty pitch).
+//! one, nothing at all on the empty pitch); with compensation the ball is
+//! found within the 2 px under every light.
 //!
 //! `cargo test -p vision --release --test lighting -- --nocapture` prints
 //! the table.
@@ -162,6 +163,15 @@ fn table() -> (Vec<Row>, Vec<String>) {
             let (b, _) = judge(&l, &detect(&before, &m));
             let d = detect(&after, &m);
             let (a, w) = judge(&l, &d);
+            // the ball, compensated, is held to the 2 px bar
+            match (&d.ball, l.ball) {
+                (Some(b), Some(lb)) if dist(b.px, lb) <= 2.0 => {}
+                (b, lb) => wrong_after.push(format!(
+                    "{name} {}: ball {:?}, label {lb:?} (2 px bar)",
+                    light.name,
+                    b.as_ref().map(|b| b.px)
+                )),
+            }
             if a < clean {
                 let sc = common::score(&l, &d);
                 eprintln!(
