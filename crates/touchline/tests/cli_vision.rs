@@ -114,9 +114,10 @@ fn calibrate_then_detect_pitch1_prints_the_contract_json() {
         ((bx - 450.0).powi(2) + (by - 355.2).powi(2)).sqrt() <= 2.0,
         "{l0}"
     );
-    // a whole ball in good light
-    let bc = v["ball"]["confidence"].as_f64().unwrap();
-    assert!(bc > 0.8 && bc <= 1.0, "{l0}");
+    // the contract's keys exactly (the library's ball confidence is not
+    // part of this output)
+    let keys: Vec<&String> = v["ball"].as_object().unwrap().keys().collect();
+    assert_eq!(keys, ["pitch_mm", "px"], "{l0}");
     let v1: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
     assert_eq!(v1["robots"].as_array().unwrap().len(), 0, "{}", lines[1]);
     assert!(v1["ball"].is_null(), "{}", lines[1]);

@@ -45,7 +45,6 @@ struct Robot {
 struct Ball {
     px: [f64; 2],
     pitch_mm: [f64; 2],
-    confidence: f64,
 }
 
 #[derive(Serialize)]
@@ -124,7 +123,6 @@ fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
                 ball: d.ball.map(|b| Ball {
                     px: r2(b.px, 2),
                     pitch_mm: r2(b.pitch_mm, 1),
-                    confidence: round(b.confidence, 3),
                 }),
             })?,
             Err(e) => {
