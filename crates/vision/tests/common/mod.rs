@@ -83,7 +83,16 @@ pub fn labels() -> Vec<Label> {
 }
 
 pub fn label(image: &str) -> Label {
-    labels().into_iter().find(|l| l.image == image).unwrap()
+    let all = labels();
+    let names: Vec<String> = all.iter().map(|l| l.image.clone()).collect();
+    all.into_iter()
+        .find(|l| l.image == image)
+        .unwrap_or_else(|| {
+            panic!(
+                "{image}: not a labelled frame of {} (give one of {names:?}, by name)",
+                frames_dir().display()
+            )
+        })
 }
 
 pub fn load(image: &str) -> image::RgbImage {
