@@ -338,9 +338,7 @@ impl Renderer {
                 map.push([q[0] as f32, q[1] as f32]);
             }
         }
-        let a = geometry.px_to_pitch([w as f64 / 2.0, h as f64 / 2.0]);
-        let b = geometry.px_to_pitch([w as f64 / 2.0 + 1.0, h as f64 / 2.0]);
-        let mm_per_px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() as f32;
+        let mm_per_px = geometry.mm_per_px([w as f64 / 2.0, h as f64 / 2.0])[0] as f32;
         let background = render_background(&params, &map, mm_per_px);
         let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x006e_6f69_7365);
         let noise = if params.noise_sigma > 0.0 {

@@ -100,13 +100,16 @@ impl PlateSquare {
     }
 }
 
+/// The shorter and the longer side of a blob's box, px.
+fn sides(b: &Blob) -> (f64, f64) {
+    let (w, h) = (b.width() as f64, b.height() as f64);
+    (w.min(h), w.max(h))
+}
+
 /// The ball's own rules: ball-sized, whole, about as wide as high, at
 /// least 5 px (at 640 x 480) across and mostly filled.
 pub(crate) fn ball_shaped(b: &Blob, p: &DetectorParams, s: f64) -> bool {
-    let (lo, hi) = (
-        b.width().min(b.height()) as f64,
-        b.width().max(b.height()) as f64,
-    );
+    let (lo, hi) = sides(b);
     sized(b, p.ball_area, p, s)
         && lo >= p.ball_min_side_px * s
         && hi <= 2.0 * lo
@@ -128,10 +131,7 @@ fn ramp(x: f64, lo: f64, hi: f64) -> f64 {
 /// less). A ball seen whole scores 1; a part of one, or a red thing of
 /// another size or shape, less.
 fn confidence(b: &Blob, expected_px: f64) -> f64 {
-    let (lo, hi) = (
-        b.width().min(b.height()) as f64,
-        b.width().max(b.height()) as f64,
-    );
+    let (lo, hi) = sides(b);
     let fill = ramp(b.fill(), 0.55, 0.65);
     let aspect = ramp(lo / hi, 0.5, 0.8);
     // the diameter of a disc of the blob's area, against the expected one
@@ -218,14 +218,11 @@ pub(crate) fn find(
             return Search::Needs(bc);
         }
         if !in_group(b) && !mostly_pink(b) {
-            let pitch_mm = fg.geometry.px_to_pitch(bc);
-            // the floor's scale at the ball: mm per px along x and y
-            let mm_x = dist(fg.geometry.px_to_pitch([bc[0] + 1.0, bc[1]]), pitch_mm);
-            let mm_y = dist(fg.geometry.px_to_pitch([bc[0], bc[1] + 1.0]), pitch_mm);
+            let [mm_x, mm_y] = fg.geometry.mm_per_px(bc);
             let expected_px = BALL_MM / (mm_x * mm_y).sqrt().max(1e-9);
             return Search::Done(Some(BallDetection {
                 px: bc,
-                pitch_mm,
+                pitch_mm: fg.geometry.px_to_pitch(bc),
                 confidence: confidence(b, expected_px),
             }));
         }

@@ -452,6 +452,17 @@ impl Geometry {
     pub fn pitch_to_px(&self, mm: [f64; 2]) -> [f64; 2] {
         self.camera.distort_px(self.from_pitch.apply(mm))
     }
+
+    /// The floor's scale at raw pixel `px`: mm on the pitch per pixel step
+    /// along image x and along image y.
+    pub fn mm_per_px(&self, px: [f64; 2]) -> [f64; 2] {
+        let at = self.px_to_pitch(px);
+        let step = |q: [f64; 2]| {
+            let p = self.px_to_pitch(q);
+            ((p[0] - at[0]).powi(2) + (p[1] - at[1]).powi(2)).sqrt()
+        };
+        [step([px[0] + 1.0, px[1]]), step([px[0], px[1] + 1.0])]
+    }
 }
 
 #[cfg(test)]
