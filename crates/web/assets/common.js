@@ -53,16 +53,21 @@ const TL = {
     ctx.fillStyle = TL.roleColour[role] || '#fff';
     ctx.beginPath(); ctx.arc(x, y, 4, 0, 2 * Math.PI); ctx.fill();
     if (deg !== null && deg !== undefined) TL.arrow(ctx, x, y, deg, radius + 12, TL.teamColour[team] || '#fff');
-    if (label) {
-      ctx.font = 'bold 12px system-ui, sans-serif';
-      ctx.lineWidth = 3; ctx.strokeStyle = '#000'; ctx.fillStyle = '#fff';
-      // Right of the marker, or left of it near the right edge.
-      const w = ctx.measureText(label).width;
-      const lx = x + radius + 2 + w > ctx.canvas.width ? x - radius - 2 - w : x + radius + 2;
-      const ly = Math.max(12, y - radius + 2);
-      ctx.strokeText(label, lx, ly);
-      ctx.fillText(label, lx, ly);
-    }
+    if (label) TL.label(ctx, label, x, y, radius);
+    ctx.restore();
+  },
+
+  // A text label beside a marker of `radius` at (x, y).
+  label(ctx, text, x, y, radius) {
+    ctx.save();
+    ctx.font = 'bold 12px system-ui, sans-serif';
+    ctx.lineWidth = 3; ctx.strokeStyle = '#000'; ctx.fillStyle = '#fff';
+    // Right of the marker, or left of it near the right edge.
+    const w = ctx.measureText(text).width;
+    const lx = x + radius + 2 + w > ctx.canvas.width ? x - radius - 2 - w : x + radius + 2;
+    const ly = Math.max(12, y - radius + 2);
+    ctx.strokeText(text, lx, ly);
+    ctx.fillText(text, lx, ly);
     ctx.restore();
   },
 

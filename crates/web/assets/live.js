@@ -86,15 +86,7 @@ function draw() {
       fctx.beginPath(); fctx.arc(b.px[0], b.px[1], 9, 0, 2 * Math.PI); fctx.stroke(); fctx.setLineDash([]);
       // with no world model on show (a still image), say how sure vision is
       if (!(t.robots && t.robots.length) && typeof b.confidence === 'number') {
-        const label = `ball ${(b.confidence * 100).toFixed(0)}%`;
-        fctx.save();
-        fctx.font = 'bold 12px system-ui, sans-serif';
-        fctx.lineWidth = 3; fctx.strokeStyle = '#000'; fctx.fillStyle = '#fff';
-        const w = fctx.measureText(label).width;
-        const lx = b.px[0] + 11 + w > frameCanvas.width ? b.px[0] - 11 - w : b.px[0] + 11;
-        const ly = Math.max(12, b.px[1] - 7);
-        fctx.strokeText(label, lx, ly); fctx.fillText(label, lx, ly);
-        fctx.restore();
+        TL.label(fctx, `ball ${(b.confidence * 100).toFixed(0)}%`, b.px[0], b.px[1], 9);
       }
       drawn.push({ kind: 'detected-ball', x: b.px[0], y: b.px[1] });
     }
